@@ -30,6 +30,16 @@ DXF2SC_FLAGS ?=
 DXF2CIRCUIT_FLAGS ?=
 DXF2TEMPLATE_FLAGS ?=
 PARTITION_FLAGS ?=
+# Per-model partition options, added to PARTITION_FLAGS. The office's walls
+# are hollow with window reveals through them: at the default threshold
+# (0.55) a reveal's jamb planes (occlusion 0.5) do not split the cell that
+# holds both the wall's hollow and the window, and the conservative PVS of
+# every hollow then reaches the rooms through it (minimum speedup 2.2);
+# at 0.5 the window is a cell of its own (minimum 3.6, 875 cells). The hall
+# is one open room: at 0.5 its pew rows cut it into 424 cells and the
+# conservative search takes minutes for no smaller PVS.
+PARTITION_FLAGS.office := --threshold 0.5
+partition_flags = $(PARTITION_FLAGS) $(PARTITION_FLAGS.$(notdir $(1)))
 OPENINGS_FLAGS ?=
 DEDUPE_FLAGS ?=
 RETESS_FLAGS ?=
@@ -96,7 +106,7 @@ samples/%.dxf samples/%.path samples/%.lum samples/%.scmap: $$(dir samples/$$*)g
 	$(BIN)/retess $(RETESS_FLAGS) $< > $@
 
 %.partition: %.poly %.sc | $(STAMP)
-	$(BIN)/partition --sc $*.sc $(PARTITION_FLAGS) $*.poly > $@
+	$(BIN)/partition --sc $*.sc $(call partition_flags,$*) $*.poly > $@
 
 # Potentially visible sets: conservative (MODEL.cell) and sampled (MODEL.s.cell).
 %.cell: %.partition %.poly %.sc | $(STAMP)
@@ -148,7 +158,8 @@ samples/%.dxf samples/%.path samples/%.lum samples/%.scmap: $$(dir samples/$$*)g
 
 # What accuracy costs in time, for one model (REPORT_FLAGS=--quick for a smoke run).
 %.report/report.md: %.poly %.sc %.circuit %.template $$(wildcard $$*.path) tests/benchmarks/report.py | $(STAMP)
-	$(BIN)/python tests/benchmarks/report.py $* --out $*.report $(REPORT_FLAGS)
+	$(BIN)/python tests/benchmarks/report.py $* --out $*.report \
+	  --partition-flags="$(strip $(call partition_flags,$*))" $(REPORT_FLAGS)
 
 # Everything the chain builds for one model.
 CHAIN = $(1).poly $(1).sc $(1).circuit $(1).template $(1).partition $(1).cell \
@@ -166,7 +177,7 @@ sample: $(call CHAIN,samples/$(SAMPLE)/$(SAMPLE)) samples/$(SAMPLE)/$(SAMPLE).fr
 samples: $(foreach s,$(SAMPLES),$(call CHAIN,samples/$(s)/$(s)) samples/$(s)/$(s).frames/.done)
 
 # The sample files that tests read (tests that need more build it themselves).
-TEST_INPUTS := $(foreach s,$(SAMPLES),$(foreach e,poly sc circuit template,samples/$(s)/$(s).$(e)))
+TEST_INPUTS := $(foreach s,$(SAMPLES),$(foreach e,poly sc circuit template partition cell,samples/$(s)/$(s).$(e)))
 
 ## test: run the test suite (PYTEST_FLAGS passes options to pytest)
 .PHONY: test
@@ -197,13 +208,13 @@ reports: $(foreach s,$(SAMPLES),samples/$(s)/$(s).report/report.md)
 .PHONY: table1
 table1: $(STAMP) $(foreach s,$(SAMPLES),samples/$(s)/$(s).poly samples/$(s)/$(s).sc)
 	@mkdir -p build/bench
-	@for s in $(SAMPLES); do \
-	  $(BIN)/table1 --run samples/$$s/$$s.poly --sc samples/$$s/$$s.sc --methods sampling,conservative,hybrid; \
-	done | tee build/bench/table1.md
+	@( $(foreach s,$(SAMPLES),$(BIN)/table1 --run samples/$(s)/$(s).poly --sc samples/$(s)/$(s).sc \
+	  --methods sampling,conservative,hybrid --partition-flags="$(strip $(call partition_flags,$(s)))" &&) \
+	  true ) | tee build/bench/table1.md
 
 ## bench-visibility: sample budget against false-invisible pixels, PVS size and time (office, hall)
 .PHONY: bench-visibility
-bench-visibility: $(STAMP) $(foreach s,office hall,samples/$(s)/$(s).poly samples/$(s)/$(s).sc samples/$(s)/$(s).path)
+bench-visibility: $(STAMP) $(foreach s,office hall,samples/$(s)/$(s).poly samples/$(s)/$(s).sc samples/$(s)/$(s).path samples/$(s)/$(s).partition)
 	$(BIN)/python tests/benchmarks/bench_visibility.py --out build/bench office hall
 
 ## bench-partition: partition cost and cells for the samples and the shared 3D models

@@ -35,18 +35,22 @@ DESCRIPTION
       conservative  portal sequences (Teller and Sequin 1991): from each
                     portal, depth first through the cells beyond, every
                     further portal clipped to the anti-penumbra of the
-                    source portal and the portal before; a polygon of a
-                    cell reached is kept unless one separating plane has it
+                    source portal and the portal before, and the source
+                    portal narrowed to the part that sees the clipped
+                    portal through the one before; a polygon of a cell
+                    reached is kept unless one separating plane has it
                     wholly on the hidden side. Portals are replaced by their
-                    convex hulls and all tests err toward inclusion, so it
-                    may keep hidden polygons but never misses a visible one.
+                    convex hulls, occluders inside a cell are ignored and
+                    all tests err toward inclusion, so it may keep hidden
+                    polygons but never misses a visible one.
       hybrid        sampling, then rays aimed from the portals at each
                     polygon the conservative method keeps and sampling
                     missed; between the two in size.
     A sampled PVS is a subset of the conservative PVS of the same cell.
 
     Shards. --cells FIRST:LAST (inclusive) computes only those cells;
-    --merge joins shards of one run into the whole file. Random numbers
+    --merge joins shards of one run into the whole file. --jobs N shares
+    the cells of one run among N processes on one machine. Random numbers
     are drawn per cell from --seed, so shards merged give the same bytes as
     one run.
 
@@ -65,6 +69,7 @@ FILES
 EXAMPLES
     cells office.partition office.poly --sc office.sc > office.cell
     cells --method sampling --samples 16384 office.partition office.poly > office.s.cell
+    cells --jobs 2 office.partition office.poly --sc office.sc > office.cell
     cells --cells 0:99 office.partition office.poly -o a.cell
     cells --cells 100:199 office.partition office.poly -o b.cell
     cells --merge a.cell b.cell > office.cell
@@ -74,6 +79,7 @@ SEE ALSO
 """
 from __future__ import annotations
 
+import multiprocessing
 import time
 
 import numpy as np
@@ -112,6 +118,9 @@ OPTIONS = [
             help="Compute only cells FIRST to LAST (inclusive): a shard."),
     cli.Opt("--merge", nargs="+", metavar="SHARD",
             help="Join shards written by --cells (in any order) into one file."),
+    cli.Opt("--jobs", type=int, default=1, metavar="N",
+            help="Worker processes that compute cells side by side; the output is the "
+                 "same bytes whatever N."),
     cli.Opt("--timings", action="store_true",
             help="Record each cell's time in its stats (time_ms); the output is then "
                  "no longer byte-identical from run to run."),
@@ -132,9 +141,38 @@ def opaque_mask(pf: poly.PolyFile, scf: sc.ScFile | None, name: str) -> np.ndarr
     return np.array([by_name[p.surface].opaque for p in pf.polygons], dtype=bool)
 
 
+# What the worker processes of --jobs share (set before they are forked)
+_SHARED: dict = {}
+
+
+def _one_cell(c: int) -> tuple[cell.Cell, int]:
+    """The record of cell c and the rays it cast, from the shared visibility."""
+    vis, method, samples, seed, timings, boxes_world = (
+        _SHARED[k] for k in ("vis", "method", "samples", "seed", "timings", "boxes"))
+    geo = vis.geo
+    t0 = time.perf_counter()
+    rng = np.random.default_rng([seed, c])
+    if method == "conservative":
+        found, stats = pvs.conservative(vis, c)
+    elif method == "sampling":
+        found, stats = pvs.sampled(vis, c, samples, rng)
+    else:
+        found, stats = pvs.hybrid(vis, c, samples, rng)
+    if timings:
+        stats["time_ms"] = round(1000 * (time.perf_counter() - t0), 3)
+    records = [cell.Portal(op.face, [op.neighbor],
+                           portals.loops_world(op, geo.origin,
+                                               float(boxes_world[c][op.side][op.axis])))
+               for op in vis.portals[c]]
+    return cell.Cell(c, boxes_world[c], records,
+                     sorted(int(i) for i in geo.ids[vis.members[c]]),
+                     sorted(int(i) for i in geo.ids[found]), stats), stats.get("rays", 0)
+
+
 def compute(part: partition.Partition, pf: poly.PolyFile, opaque: np.ndarray,
             method: str, samples: int, seed: int, shard: tuple[int, int] | None,
-            msgs: cli.Messages, provenance: list, timings: bool = False) -> cell.CellFile:
+            msgs: cli.Messages, provenance: list, timings: bool = False,
+            jobs: int = 1) -> cell.CellFile:
     """The .cell file of a partition and its polygons (or of one shard of cells)."""
     leaves = part.leaves()
     n_cells = len(leaves)
@@ -145,28 +183,21 @@ def compute(part: partition.Partition, pf: poly.PolyFile, opaque: np.ndarray,
     boxes_world = np.array([n.box for n in leaves])
     geo = portals.Geometry.build(boxes_world, pf.polygons, opaque)
     vis = pvs.Visibility.build(geo)
-    ids = geo.ids
-    out = []
-    rays = 0
-    for c in msgs.progress(range(first, last + 1), last - first + 1, "cells"):
-        t0 = time.perf_counter()
-        rng = np.random.default_rng([seed, c])
-        if method == "conservative":
-            found, stats = pvs.conservative(vis, c)
-        elif method == "sampling":
-            found, stats = pvs.sampled(vis, c, samples, rng)
+    _SHARED.update(vis=vis, method=method, samples=samples, seed=seed, timings=timings,
+                   boxes=boxes_world)
+    todo = range(first, last + 1)
+    try:
+        if jobs > 1 and len(todo) > 1:
+            # Forked workers inherit the shared visibility; cells come back in order
+            with multiprocessing.get_context("fork").Pool(jobs) as pool:
+                done = list(msgs.progress(pool.imap(_one_cell, todo, chunksize=4),
+                                          len(todo), "cells"))
         else:
-            found, stats = pvs.hybrid(vis, c, samples, rng)
-        rays += stats.get("rays", 0)
-        if timings:
-            stats["time_ms"] = round(1000 * (time.perf_counter() - t0), 3)
-        records = [cell.Portal(op.face, [op.neighbor],
-                               portals.loops_world(op, geo.origin,
-                                                   float(boxes_world[c][op.side][op.axis])))
-                   for op in vis.portals[c]]
-        out.append(cell.Cell(c, boxes_world[c], records,
-                             sorted(int(i) for i in ids[vis.members[c]]),
-                             sorted(int(i) for i in ids[found]), stats))
+            done = [_one_cell(c) for c in msgs.progress(todo, len(todo), "cells")]
+    finally:
+        _SHARED.clear()
+    out = [record for record, _ in done]
+    rays = sum(n for _, n in done)
     # Leaks: holes in the model's outer boundary
     leaks = [op for op in vis.leaks if first <= op.cell <= last]
     for op in leaks[:SHOWN_LEAKS]:
@@ -247,8 +278,10 @@ def _work(args, msgs: cli.Messages):
     inputs = [part_in, poly_in] + ([sc_in] if sc_in else [])
     own = cli.provenance_entry(PROG, args.argv, inputs)
     provenance = cli.chain_provenance([part.provenance, pf.provenance], own)
+    if args.jobs < 1:
+        raise cli.StageError(f"--jobs {args.jobs}: must be at least 1", cli.EXIT_USAGE)
     result = compute(part, pf, opaque, args.method, args.samples, args.seed, args.cells,
-                     msgs, provenance, args.timings)
+                     msgs, provenance, args.timings, args.jobs)
     cli.write_output(args.output, cell.dumps(result))
 
 

@@ -39,6 +39,14 @@ DESCRIPTION
     plan (y = 1, then x = 1) and room-sized cells on the office: each
     office, the lobby, the conference room, the stairwell, the corridor in
     bay-long segments and the voids above the ceilings, 729 cells in all.
+    A threshold of exactly 0.5 (still strict: some occlusion is needed)
+    also splits at the jambs of a window reveal, whose plane the reveal
+    closes to one half: the window becomes a cell of its own instead of
+    sharing one with the hollow of its wall, which matters when walls are
+    hollow (the office: 875 cells, and the conservative PVS of a wall's
+    hollow no longer reaches the rooms through the window; the Makefile
+    builds the office so). It does not suit an open hall: the hall's pew
+    rows then cut it into 424 cells, each of which sees nearly everything.
     The minimum cell size of 0.1 m lets a cell be cut at both faces of a
     wall (6 and 12 in thick in the office), so the hollow between a wall's
     two faces is a cell of its own: with 0.5 m a room's cell held its walls'

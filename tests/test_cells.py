@@ -165,6 +165,29 @@ def test_glass_is_a_portal():
     assert 1 in s.cells[0].pvs and 0 in s.cells[1].pvs
 
 
+def test_ray_grazing_where_glass_meets_a_wall_stops_at_the_wall():
+    # A sealed wall x = 1 and, beyond it, a glass pane y = 0.5 whose edge
+    # touches the wall: rays aimed exactly at that edge meet glass and wall
+    # at the same distance, and must stop at the wall, not step through it.
+    rects = shell(0, 2, 0, 1, 0, 1) + [rect(0, 1.0, 0, 1, 0, 1), rect(1, 0.5, 1.0, 2.0, 0, 1)]
+    part = make_partition([[0, 0, 0], [2, 1, 1]], (0, 1.0, None, None))
+    pf = polyfile(rects, ["A-WALL"] * 7 + ["A-GLAZ"])
+    opaque = np.array([True] * 7 + [False])
+    vis = visibility(part, pf, opaque)
+    eye = np.array([0.3, 0.2, 0.5]) - vis.geo.origin
+    edge = np.stack([np.full(64, 1.0), np.full(64, 0.5), np.linspace(0.05, 0.95, 64)], 1)
+    d = edge - vis.geo.origin - eye
+    ray, hit = pvs.layered_hits(vis, np.repeat(eye[None], 64, 0), d / np.linalg.norm(d, axis=1)[:, None])
+    assert sorted(set(hit.tolist())) == [6]
+    assert np.array_equal(np.sort(ray), np.arange(64))
+    # Seen from the far side, the glass is met first and the wall behind it
+    eye2 = np.array([1.5, 0.8, 0.5]) - vis.geo.origin
+    d2 = np.array([[0.3, -0.8, 0.0]])
+    ray2, hit2 = pvs.layered_hits(vis, eye2[None], d2 / np.linalg.norm(d2))
+    assert sorted(hit2.tolist()) == [2, 7]
+    assert_subset(part, pf, opaque)
+
+
 def test_leak_names_cell_and_face(capsys, tmp_path):
     rects = shell(0, 2, 0, 1, 0, 1, skip=("+z",)) + [rect(2, 1.0, 0, 1, 0, 1)]
     # the +z face has a hole over the left room only
@@ -324,9 +347,14 @@ def test_main_shards_merge_to_the_whole(tmp_path, capsys):
     whole = (tmp_path / "all.cell").read_bytes()
     # Same cells, same bytes but for the provenance of the shard runs
     assert cell.dumps(cell.read(merged)).split(b"\n")[1:] == whole.split(b"\n")[1:]
-    # And the same run twice is byte-identical
+    # And the same run twice is byte-identical, in one process or in three
     assert cells.main(args + ["-o", str(tmp_path / "again.cell")]) == 0
     assert (tmp_path / "again.cell").read_bytes() == whole
+    for method in ("sampling", "conservative"):
+        one, three = (str(tmp_path / f"{method}{n}.cell") for n in (1, 3))
+        assert cells.main(args + ["--method", method, "-o", one]) == 0
+        assert cells.main(args + ["--method", method, "--jobs", "3", "-o", three]) == 0
+        assert open(one, "rb").read() == open(three, "rb").read()
 
 
 def test_main_errors(tmp_path, capsys):
@@ -387,6 +415,6 @@ def test_compiled_separators_agree_with_the_reference():
                  *np.sort(rng.uniform(-1, 2, 2)))
         if axis == 0:
             b = b[::-1]
-        fast = pvs.separating_planes(a, b, 1e-9)
+        fast = np.unique(np.round(pvs.separating_planes(a, b, 1e-9), 12), axis=0)
         slow = pvs.separating_planes_reference(a, b, 1e-9)
         assert fast.shape == slow.shape and np.allclose(fast, slow)

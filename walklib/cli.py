@@ -307,13 +307,15 @@ def run_stage(prog: str, doc: str, options: Sequence[Opt],
 
 # Options that change where output and messages go, never the data itself:
 # left out of provenance so the same inputs give the same bytes.
-_NOT_PROVENANCE = {"-o": True, "--output": True, "-q": False, "--quiet": False}
+# Options that cannot change an output's bytes (--jobs: how many processes)
+_NOT_PROVENANCE = {"-o": True, "--output": True, "-q": False, "--quiet": False,
+                   "--jobs": True}
 
 
 def provenance_entry(prog: str, argv: Sequence[str], inputs: Sequence[Input]) -> dict:
     """What this run adds to a header's provenance list.
 
-    The arguments are recorded as given, less the output file and --quiet.
+    The arguments are recorded as given, less the output file, --quiet and --jobs.
     """
     from walklib import __version__
     args: list[str] = []

@@ -9,7 +9,8 @@ so both methods start there:
 - `conservative` follows portal sequences (Teller & Sequin 1991): from each
   portal of the source cell, depth first through the cells beyond, each
   further portal clipped to the anti-penumbra of the source portal and the
-  portal before it. It may keep polygons that are hidden but never drops
+  portal before it, and the source portal narrowed to the part that sees
+  the clipped portal. It may keep polygons that are hidden but never drops
   one that is visible: portals are replaced by their convex hulls,
   occluders inside cells are ignored and every test errs toward inclusion.
 - `hybrid` samples, then aims rays at each polygon the conservative set
@@ -23,7 +24,6 @@ PVS results are indices into `Geometry.vertices`, ascending.
 """
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass, field
 
 import numba
@@ -38,6 +38,11 @@ from walklib.rays import RayScene
 SLACK = 100.0
 # Rays that meet a transparent polygon go on through at most this many
 MAX_LAYERS = 16
+# Sequences followed to one portal with one heading before their windows
+# (and source parts) are merged into convex hulls
+MAX_BRANCHES = 16
+# Farther than any ray in a model
+T_FAR = 1e30
 
 
 @dataclass
@@ -54,7 +59,7 @@ class Visibility:
     portals: list
     leaks: list
     _stacks: dict = field(default_factory=dict)
-    _scene: RayScene | None = None
+    _split: tuple | None = None
     _samplers: dict = field(default_factory=dict)
 
     @classmethod
@@ -66,11 +71,17 @@ class Visibility:
     def eps(self) -> float:
         return SLACK * self.geo.tol
 
-    def scene(self) -> RayScene:
-        """The ray scene of every polygon, ids being indices (local frame)."""
-        if self._scene is None:
-            self._scene = RayScene.from_polygons(enumerate(self.geo.vertices))
-        return self._scene
+    def scenes(self) -> tuple[RayScene, RayScene | None]:
+        """Ray scenes of the opaque and of the transparent polygons (None if none)."""
+        if self._split is None:
+            op = self.geo.opaque
+            opaque = RayScene.from_polygons(
+                (i, v) for i, v in enumerate(self.geo.vertices) if op[i])
+            clear = RayScene.from_polygons(
+                (i, v) for i, v in enumerate(self.geo.vertices) if not op[i]) \
+                if not op.all() else None
+            self._split = (opaque, clear)
+        return self._split
 
     def stack(self, c: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(members (m,), vertices (n, 3), start offset of each member (m,)) of cell c."""
@@ -121,8 +132,15 @@ def separating_planes_reference(a: np.ndarray, b: np.ndarray, eps: float) -> np.
 
 
 @numba.njit(cache=True)
-def _separators(a, b, eps, scale):
-    """The kernel of `separating_planes`: (m, 4) planes, unsorted, maybe repeated."""
+def _separators(a, b, eps):
+    """The kernel of `separating_planes`: (m, 4) planes, in the order found."""
+    scale = 1.0
+    for k in range(len(a)):
+        for j in range(3):
+            scale = max(scale, abs(a[k, j]))
+    for k in range(len(b)):
+        for j in range(3):
+            scale = max(scale, abs(b[k, j]))
     out = np.empty((2 * len(a) * len(b), 4))
     m = 0
     for flip in range(2):
@@ -155,6 +173,17 @@ def _separators(a, b, eps, scale):
                     sign = -1.0
                 else:
                     continue
+                # The same plane found from another edge or vertex
+                again = False
+                for q in range(m):
+                    if abs(out[q, 0] - sign * n[0]) <= 1e-12 and \
+                            abs(out[q, 1] - sign * n[1]) <= 1e-12 and \
+                            abs(out[q, 2] - sign * n[2]) <= 1e-12 and \
+                            abs(out[q, 3] - sign * d) <= 1e-12 * scale:
+                        again = True
+                        break
+                if again:
+                    continue
                 out[m, :3] = sign * n
                 out[m, 3] = sign * d
                 m += 1
@@ -162,13 +191,12 @@ def _separators(a, b, eps, scale):
 
 
 def separating_planes(a: np.ndarray, b: np.ndarray, eps: float) -> np.ndarray:
-    """(m, 4) planes that separate convex polygons a and b (as the reference, compiled)."""
-    scale = max(1.0, float(np.abs(a).max()), float(np.abs(b).max()))
-    planes = _separators(np.ascontiguousarray(a, dtype=np.float64),
-                         np.ascontiguousarray(b, dtype=np.float64), eps, scale)
-    if len(planes) > 1:
-        planes = np.unique(np.round(planes, 12), axis=0)
-    return planes
+    """(m, 4) planes that separate convex polygons a and b.
+
+    The reference's planes, compiled, in the order found rather than sorted.
+    """
+    return _separators(np.ascontiguousarray(a, dtype=np.float64),
+                       np.ascontiguousarray(b, dtype=np.float64), eps)
 
 
 @numba.njit(cache=True)
@@ -203,6 +231,16 @@ def _clip(poly, planes, eps):
     return poly
 
 
+@numba.njit(cache=True)
+def _step(target, src, window, planes, eps):
+    """One step of a portal sequence: (target clipped, source narrowed), empty if blocked."""
+    clipped = _clip(target, planes, eps)
+    if len(clipped) < 3:
+        return clipped, src[:0]
+    narrowed = _clip(src, _separators(clipped, window, eps), eps)
+    return clipped, narrowed
+
+
 def clip_convex(poly: np.ndarray, planes: np.ndarray, eps: float) -> np.ndarray | None:
     """The (k, 3) convex polygon cut to the positive side of each plane, less eps.
 
@@ -214,17 +252,48 @@ def clip_convex(poly: np.ndarray, planes: np.ndarray, eps: float) -> np.ndarray 
     return out if len(out) >= 3 else None
 
 
+@numba.njit(cache=True)
+def _inside_kernel(outer, inner, u, v, eps):
+    """The kernel of `_inside`."""
+    ko = len(outer)
+    area2 = 0.0
+    for i in range(ko):
+        j = (i + 1) % ko
+        area2 += outer[i, u] * outer[j, v] - outer[j, u] * outer[i, v]
+    sign = 1.0 if area2 >= 0 else -1.0
+    for i in range(ko):
+        j = (i + 1) % ko
+        eu, ev = outer[j, u] - outer[i, u], outer[j, v] - outer[i, v]
+        length = max(np.sqrt(eu * eu + ev * ev), 1e-300)
+        for k in range(len(inner)):
+            cross = eu * (inner[k, v] - outer[i, v]) - ev * (inner[k, u] - outer[i, u])
+            if cross * sign / length < -eps:
+                return False
+    return True
+
+
 def _inside(outer: np.ndarray, inner: np.ndarray, axis: int, eps: float) -> bool:
     """Convex (k, 3) `inner` lies within convex `outer`, both in a plane of `axis`."""
     u, v = PLANE_AXES[axis]
-    o, p = outer[:, [u, v]], inner[:, [u, v]]
-    edge = np.roll(o, -1, axis=0) - o
-    cross = edge[:, None, 0] * (p[None, :, 1] - o[:, None, 1]) - \
-        edge[:, None, 1] * (p[None, :, 0] - o[:, None, 0])         # (ko, ki)
-    area2 = float(np.sum(o[:, 0] * np.roll(o[:, 1], -1) - np.roll(o[:, 0], -1) * o[:, 1]))
-    lengths = np.linalg.norm(edge, axis=1)[:, None]
-    cross = cross * np.sign(area2) / np.maximum(lengths, 1e-300)
-    return bool(np.all(cross >= -eps))
+    return bool(_inside_kernel(outer, inner, u, v, eps))
+
+
+@numba.njit(cache=True)
+def _seen_kernel(verts, starts, planes, eps):
+    """The kernel of `_seen_through`: (members,) bool."""
+    m = len(starts)
+    keep = np.ones(m, dtype=np.bool_)
+    for i in range(m):
+        end = starts[i + 1] if i + 1 < m else len(verts)
+        for p in range(len(planes)):
+            n0, n1, n2, d = planes[p]
+            most = -np.inf
+            for k in range(starts[i], end):
+                most = max(most, n0 * verts[k, 0] + n1 * verts[k, 1] + n2 * verts[k, 2] - d)
+            if most < -eps:
+                keep[i] = False
+                break
+    return keep
 
 
 def _seen_through(vis: Visibility, c: int, planes: np.ndarray, eps: float) -> np.ndarray:
@@ -232,19 +301,32 @@ def _seen_through(vis: Visibility, c: int, planes: np.ndarray, eps: float) -> np
     idx, verts, starts = vis.stack(c)
     if not len(idx) or not len(planes):
         return idx
-    dist = verts @ planes[:, :3].T - planes[:, 3]                  # (n, m)
-    most = np.maximum.reduceat(dist, starts, axis=0)               # (members, m)
-    return idx[np.all(most >= -eps, axis=1)]
+    return idx[_seen_kernel(verts, starts, planes, eps)]
 
 
-def _hull_with(op: Opening, window: np.ndarray, more: np.ndarray) -> np.ndarray:
-    """(k, 3) convex hull of two convex windows on the portal's face."""
-    u, v = PLANE_AXES[op.axis]
-    pts = np.concatenate([window, more])[:, [u, v]]
-    hull = shapely.MultiPoint(pts).convex_hull
-    if hull.geom_type != "Polygon":
-        return np.concatenate([window, more])
-    return op.lift(np.asarray(hull.exterior.coords)[:-1])
+def _hull(points: np.ndarray, axis: int) -> np.ndarray:
+    """(k, 3) convex hull, in order, of (n, 3) points lying in a plane of `axis`."""
+    u, v = PLANE_AXES[axis]
+    pts = np.unique(points, axis=0)
+    order = np.lexsort((pts[:, v], pts[:, u]))
+    pts = pts[order]
+    if len(pts) < 3:
+        return pts
+
+    def chain(seq):
+        out = []
+        for p in seq:
+            while len(out) >= 2:
+                a, b = out[-2], out[-1]
+                if (b[u] - a[u]) * (p[v] - a[v]) - (b[v] - a[v]) * (p[u] - a[u]) <= 0:
+                    out.pop()
+                else:
+                    break
+            out.append(p)
+        return out
+
+    lower, upper = chain(pts), chain(pts[::-1])
+    return np.array(lower[:-1] + upper[:-1])
 
 
 def _heading(signs: tuple, op: Opening) -> tuple | None:
@@ -265,56 +347,67 @@ def _heading(signs: tuple, op: Opening) -> tuple | None:
 def conservative(vis: Visibility, c: int) -> tuple[np.ndarray, dict]:
     """PVS of cell c by portal sequences, and its statistics {"portal_visits"}.
 
-    From each source portal the search follows portal sequences breadth
-    first. A sequence only crosses each axis one way (`_heading`), so it
-    never comes back. The window of a portal reached with a given heading
-    is the convex hull of all the windows that reached it so: a portal is
-    followed again only when its window grows, and the anti-penumbra of a
-    larger window holds that of a smaller one, so this stays conservative.
+    From each source portal the search follows portal sequences depth
+    first, carrying two convex polygons: the window, the part of the last
+    portal that lines from the source can reach, and the part of the source
+    portal those lines can start from. Stepping on to the next portal clips
+    it to the anti-penumbra of (source part, window), and clips the source
+    part to the anti-penumbra of (next portal, window) seen backwards, so a
+    long sequence narrows at both ends (Teller and Sequin 1991). A sequence
+    only crosses each axis one way (`_heading`), so it never comes back; a
+    portal reached with a heading, a window and a source part that lie
+    inside those of a sequence already followed there sees nothing new
+    (anti-penumbrae of smaller polygons lie inside those of larger ones) and
+    is not followed again. Past MAX_BRANCHES sequences to one portal and
+    heading, the windows and source parts are replaced by their convex
+    hulls, which hold them all: a portal is then followed again only when
+    its hulls grow, so the search ends.
     """
     eps = vis.eps
-    seen = [vis.members[c]]
+    seen = np.zeros(len(vis.geo.vertices), dtype=bool)
+    seen[vis.members[c]] = True
     visits = 0
     for source in vis.portals[c]:
         # The cell beyond the source portal is seen whole, and so are its portals
-        seen.append(vis.members[source.neighbor])
+        seen[vis.members[source.neighbor]] = True
         start = _heading((0, 0, 0), source)
-        windows: dict[tuple, np.ndarray] = {}
-        queue: deque = deque()
-        for target in vis.portals[source.neighbor]:
+        su, sv = PLANE_AXES[source.axis]
+        followed: dict[tuple, list] = {}
+        stack = []
+        for target in reversed(vis.portals[source.neighbor]):
             heading = _heading(start, target)
             if heading is not None and target.neighbor != c:
-                windows[(id(target), heading)] = target.hull
-                queue.append((target, heading))
-        queued = set(windows)
-        while queue:
-            passage, heading = queue.popleft()
-            queued.discard((id(passage), heading))
-            window = windows[(id(passage), heading)]
+                stack.append((target, heading, target.hull, source.hull))
+        while stack:
+            passage, heading, window, src = stack.pop()
             visits += 1
-            planes = separating_planes(source.hull, window, eps)
-            seen.append(_seen_through(vis, passage.neighbor, planes, eps))
-            for target in vis.portals[passage.neighbor]:
+            planes = _separators(src, window, eps)
+            seen[_seen_through(vis, passage.neighbor, planes, eps)] = True
+            for target in reversed(vis.portals[passage.neighbor]):
                 onward = _heading(heading, target)
                 if onward is None or target.neighbor == c:
                     continue
-                # Clip the next portal to the anti-penumbra of (source, passage)
-                clipped = clip_convex(target.hull, planes, eps)
-                if clipped is None:
+                tu, tv = PLANE_AXES[target.axis]
+                # The next portal, clipped to the anti-penumbra of (src, window),
+                # and the source part that sees it through the window
+                clipped, narrowed = _step(target.hull, src, window, planes, eps)
+                if len(narrowed) < 3:
                     continue
-                # A window inside the one already followed this way sees no more
-                key = (id(target), onward)
-                if key in windows:
-                    # (clipping grows a window by eps: round trips add no more)
-                    if _inside(windows[key], clipped, target.axis, 4 * eps):
-                        continue
-                    clipped = _hull_with(target, windows[key], clipped)
-                windows[key] = clipped
-                if key not in queued:
-                    queued.add(key)
-                    queue.append((target, onward))
-    pvs = np.unique(np.concatenate(seen)) if seen else np.zeros(0, dtype=np.int64)
-    return pvs.astype(np.int64), {"portal_visits": visits}
+                # (clipping grows a polygon by eps: round trips add no more)
+                done = followed.setdefault((id(target), onward), [])
+                if any(_inside_kernel(w, clipped, tu, tv, 4 * eps) and
+                       _inside_kernel(s, narrowed, su, sv, 4 * eps) for w, s in done):
+                    continue
+                if len(done) >= MAX_BRANCHES:
+                    # Too many ways in: follow their hulls from now on
+                    clipped = _hull(np.concatenate([w for w, _ in done] + [clipped]),
+                                    target.axis)
+                    narrowed = _hull(np.concatenate([s for _, s in done] + [narrowed]),
+                                     source.axis)
+                    done.clear()
+                done.append((clipped, narrowed))
+                stack.append((target, onward, clipped, narrowed))
+    return np.flatnonzero(seen).astype(np.int64), {"portal_visits": visits}
 
 
 # ---------------------------------------------------------------- sampling
@@ -362,34 +455,38 @@ def layered_hits(vis: Visibility, origins: np.ndarray, directions: np.ndarray,
                  t_max: np.ndarray | float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """What each ray meets, up to and including the first opaque polygon.
 
-    Transparent polygons (glass) are recorded and passed through.
+    The first opaque polygon comes from a scene of the opaque polygons
+    alone, so a ray that grazes the edge where glass meets a wall stops at
+    the wall: stepping on through the glass could not slip past it. The
+    transparent polygons (glass) nearer than that are then peeled off their
+    own scene one layer at a time.
     origins, directions : (n, 3) float, local frame
     Returns (ray (k,) int, polygon (k,) int) pairs; misses are left out.
     """
-    scene = vis.scene()
+    opaque, clear = vis.scenes()
     step = vis.geo.tol * 10
-    rays_out, found = [], []
-    ray = np.arange(len(origins))
-    o, d = origins, directions
-    for _ in range(MAX_LAYERS):
-        if not len(o):
-            break
-        hits = scene.intersect(o, d, t_max)
-        hit = hits.polygon >= 0
-        rays_out.append(ray[hit])
-        found.append(hits.polygon[hit])
-        # Go on through what does not block the view
-        on = hit & ~vis.geo.opaque[np.maximum(hits.polygon, 0)]
-        if not on.any():
-            break
-        t = hits.t[on]
-        o = o[on] + d[on] * (t + step)[:, None]
-        d, ray = d[on], ray[on]
-        if t_max is not None:
-            t_max = (np.broadcast_to(t_max, on.shape)[on] - t - step)
-    if not found:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    return np.concatenate(rays_out), np.concatenate(found)
+    n = len(origins)
+    wall = opaque.intersect(origins, directions, t_max)
+    hit = wall.polygon >= 0
+    rays_out, found = [np.flatnonzero(hit)], [wall.polygon[hit]]
+    if clear is not None and n:
+        # Glass strictly before the wall (or before t_max)
+        limit = np.minimum(wall.t, T_FAR if t_max is None else t_max) - step
+        ray = np.flatnonzero(limit > 0)
+        o, d, limit = origins[ray], directions[ray], limit[ray]
+        for _ in range(MAX_LAYERS):
+            if not len(o):
+                break
+            hits = clear.intersect(o, d, limit)
+            on = hits.polygon >= 0
+            rays_out.append(ray[on])
+            found.append(hits.polygon[on])
+            t = hits.t[on]
+            o = o[on] + d[on] * (t + step)[:, None]
+            d, ray, limit = d[on], ray[on], limit[on] - t - step
+            keep = limit > 0
+            o, d, ray, limit = o[keep], d[keep], ray[keep], limit[keep]
+    return np.concatenate(rays_out).astype(np.int64), np.concatenate(found).astype(np.int64)
 
 
 def first_hits(vis: Visibility, origins: np.ndarray, directions: np.ndarray,

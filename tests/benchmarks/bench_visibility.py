@@ -32,8 +32,11 @@ ROOT = os.path.dirname(os.path.dirname(HERE))
 
 def measure(name: str, budgets: list[int], points: int, size: int, out_dir: str) -> list[dict]:
     stem = os.path.join(ROOT, "samples", name, name)
-    part_path = os.path.join(out_dir, f"{name}.partition")
-    partition_stage.main([f"{stem}.poly", "--sc", f"{stem}.sc", "-q", "-o", part_path])
+    # The sample's own partition, built by make with the model's options
+    part_path = f"{stem}.partition"
+    if not os.path.exists(part_path):
+        part_path = os.path.join(out_dir, f"{name}.partition")
+        partition_stage.main([f"{stem}.poly", "--sc", f"{stem}.sc", "-q", "-o", part_path])
     part, pf = partition.read(part_path), poly.read(f"{stem}.poly")
     opaque = cells.opaque_mask(pf, sc.read(f"{stem}.sc"), "")
     walk = path.read(f"{stem}.path") if os.path.exists(f"{stem}.path") else None

@@ -34,6 +34,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import os
+import shlex
 import sys
 import time
 from types import SimpleNamespace
@@ -110,8 +111,9 @@ def included(out: str, name: str) -> str:
 class Chain:
     """The model's chain built into DIR/build, each stage a timed program."""
 
-    def __init__(self, stem: str, out: str, budget: SimpleNamespace):
+    def __init__(self, stem: str, out: str, budget: SimpleNamespace, partition_flags: str = ""):
         self.stem, self.budget = stem, budget
+        self.partition_flags = partition_flags
         self.name = os.path.basename(stem)
         self.dir = os.path.join(out, "build")
         os.makedirs(self.dir, exist_ok=True)
@@ -132,7 +134,8 @@ class Chain:
 
     def build(self) -> None:
         b = self.budget
-        self.stage("partition", [self.src("poly"), "--sc", self.src("sc")], "partition")
+        self.stage("partition", [self.src("poly"), "--sc", self.src("sc"),
+                                 *shlex.split(self.partition_flags)], "partition")
         self.stage("cells", [self.dst("partition"), self.src("poly"), "--sc", self.src("sc")],
                    "cell")
         self.stage("radiosity", [self.src("poly"), self.src("sc"), self.src("circuit"),
@@ -543,11 +546,12 @@ def images(ch: Chain, df, walk, frame: int, out: str) -> str:
             f"![frame]({name}) ![map](map.png)\n")
 
 
-def build_report(stem: str, out: str, quick: bool, peer: str | None, seed: int = 1) -> str:
+def build_report(stem: str, out: str, quick: bool, peer: str | None, seed: int = 1,
+                 partition_flags: str = "") -> str:
     """Run every measurement and write OUT/report.md; returns its path."""
     os.makedirs(out, exist_ok=True)
     b = QUICK if quick else FULL
-    ch = Chain(stem, out, b)
+    ch = Chain(stem, out, b, partition_flags)
     t_start = time.perf_counter()
     ch.build()
     model = bench_radiosity.load(stem)
@@ -570,7 +574,8 @@ def build_report(stem: str, out: str, quick: bool, peer: str | None, seed: int =
 
     def table_1() -> str:
         rows = table1.run_model(ch.src("poly"), ch.src("sc"), list(cell.METHODS),
-                                b.table_samples, "", cli.Messages("report", quiet=True))
+                                b.table_samples, ch.partition_flags,
+                                cli.Messages("report", quiet=True))
         return (table1.markdown(rows) + f"\nSampling and hybrid with {b.table_samples} rays "
                 "per cell; time and memory are those of partition plus cells, run as "
                 "programs.\n")
@@ -623,6 +628,8 @@ def main(argv=None) -> int:
     ap.add_argument("--peer", help="model for the Mitsuba comparison (default: the hall "
                                    "sample; with --quick, the model itself)")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--partition-flags", default="", metavar="FLAGS",
+                    help="options for partition, as the Makefile gives them for the model")
     args = ap.parse_args(argv)
     for ext in ("poly", "sc", "circuit", "template"):
         if not os.path.exists(f"{args.model}.{ext}"):
@@ -630,7 +637,8 @@ def main(argv=None) -> int:
                   file=sys.stderr)
             return 4
     peer = args.peer or (None if args.quick else os.path.join(ROOT, "samples/hall/hall"))
-    target = build_report(args.model, args.out, args.quick, peer, args.seed)
+    target = build_report(args.model, args.out, args.quick, peer, args.seed,
+                          args.partition_flags)
     print(f"report: wrote {target}", file=sys.stderr)
     return 0
 
