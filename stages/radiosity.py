@@ -251,6 +251,7 @@ def radiosity(pf: poly.PolyFile, scf: sc.ScFile, cf: circuit.CircuitFile, *,
     """Dice, shoot and package the solution: (patch.PatchFile, shoot.Solution)."""
     msgs = msgs or cli.Messages(PROG, quiet=True)
     chosen = list(cf.circuits) if chosen is None else chosen
+    t0 = time.perf_counter()
     diced = dice_model(pf, patch_size)
     patches, owner = build_patches(pf, scf, diced)
     emission, lights = emission_of(pf, cf, chosen, patches, owner, rays, msgs)
@@ -259,10 +260,12 @@ def radiosity(pf: poly.PolyFile, scf: sc.ScFile, cf: circuit.CircuitFile, *,
         if lit[k] <= 0:
             msgs.info(f"circuit {c.name} has no emitters here: not solved (zeros)")
     bar = _Progress(msgs)
+    t1 = time.perf_counter()
     sol = shoot.solve(patches, emission, lights, rays_per_circuit=rays, residual=residual,
                       max_shots=max_shots, max_rays=int(max_rays), batch=batch, seed=seed,
                       engine=engine, progress=bar.update)
     bar.close()
+    t2 = time.perf_counter()
     values = sol.radiosity
     if ambient:
         values = values + ambient_term(patches, sol.radiosity, sol.unshot)
@@ -283,6 +286,9 @@ def radiosity(pf: poly.PolyFile, scf: sc.ScFile, cf: circuit.CircuitFile, *,
     pfile = patch.PatchFile(pf.units, 1, [{"id": c.id, "name": c.name} for c in chosen],
                             patch_size, ["front", "back"], records, provenance or [],
                             solver, counts)
+    # Wall time of each phase (for the summary; not written to the file)
+    sol.stats["phase_s"] = {"dice": t1 - t0, "shoot": t2 - t1,
+                            "package": time.perf_counter() - t2}
     return pfile, sol
 
 
@@ -396,6 +402,11 @@ def _work(args, msgs) -> None:
               f"{len(chosen)} circuits; {sol.shots} shots, {sol.rays} rays in "
               f"{sol.rounds} rounds; solved in {seconds:.1f} s "
               f"({sol.rays / max(seconds, 1e-9):.3g} rays/s)")
+    phase = sol.stats.get("phase_s", {})
+    if phase:
+        msgs.info(f"phases: dicing {phase['dice']:.2f} s, shooting {phase['shoot']:.2f} s "
+                  f"({sol.rays / max(phase['shoot'], 1e-9):.3g} rays/s), "
+                  f"packaging {phase['package']:.2f} s")
     for c, r in zip(chosen, sol.residual):
         msgs.info(f"  circuit {c.name}: residual {r:.4g}")
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024

@@ -466,12 +466,16 @@ def layered_hits(vis: Visibility, origins: np.ndarray, directions: np.ndarray,
     opaque, clear = vis.scenes()
     step = vis.geo.tol * 10
     n = len(origins)
-    wall = opaque.intersect(origins, directions, t_max)
-    hit = wall.polygon >= 0
-    rays_out, found = [np.flatnonzero(hit)], [wall.polygon[hit]]
+    if t_max is None:
+        wall, wall_t = opaque.closest(origins, directions)
+    else:
+        hits = opaque.intersect(origins, directions, t_max)
+        wall, wall_t = hits.polygon, hits.t
+    hit = wall >= 0
+    rays_out, found = [np.flatnonzero(hit)], [wall[hit]]
     if clear is not None and n:
         # Glass strictly before the wall (or before t_max)
-        limit = np.minimum(wall.t, T_FAR if t_max is None else t_max) - step
+        limit = np.minimum(wall_t, T_FAR if t_max is None else t_max) - step
         ray = np.flatnonzero(limit > 0)
         o, d, limit = origins[ray], directions[ray], limit[ray]
         for _ in range(MAX_LAYERS):
