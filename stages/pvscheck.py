@@ -11,7 +11,10 @@ DESCRIPTION
     the viewpoint lies in: these pixels would be drawn wrong by a display
     that draws only the PVS (false-invisible pixels). A pixel that sees
     through glass counts when any polygon along it, up to the first opaque
-    one, is missing.
+    one, is missing. A pixel whose ray crosses a cell face where opaque
+    polygons cover it has slipped through a crack between polygons (single
+    precision ray casting at a shared or T-junction edge): it is no line
+    of sight and is not counted (walklib/pvs.py, through_portals).
 
     Viewpoints: the eight corners of every cell (moved inward by a
     thousandth of the cell's size) and --points low-discrepancy (Halton)
@@ -169,9 +172,25 @@ def false_shares(vis: pvs.Visibility, origins: np.ndarray, directions: np.ndarra
     o = np.repeat(origins, r, axis=0)
     d = np.tile(directions, (len(origins), 1))
     ray, polygon = pvs.layered_hits(vis, o, d)
-    wrong = np.unique(ray[~in_pvs[polygon]])
+    # A ray that slipped through a crack between polygons is no line of sight
+    bad = np.flatnonzero(~in_pvs[polygon])
+    keep = np.array([_line_of_sight(vis, o[ray[i]], d[ray[i]], polygon[i]) for i in bad],
+                    dtype=bool).reshape(-1)
+    cracks = np.unique(ray[bad[~keep]])
+    wrong = np.unique(ray[bad[keep]])
     counts = np.bincount(wrong // r, minlength=len(origins))
-    return counts / r, np.unique(polygon)
+    seen = np.unique(polygon[~np.isin(ray, cracks)])
+    return counts / r, seen
+
+
+def _line_of_sight(vis: pvs.Visibility, o: np.ndarray, d: np.ndarray, polygon: int) -> bool:
+    """The ray from o along d reaches the polygon's plane through portals only."""
+    if not vis.portals:
+        return True
+    n, v0 = vis.geo.normals[polygon], vis.geo.vertices[polygon][0]
+    denom = float(n @ d)
+    t = float(n @ (v0 - o)) / denom if abs(denom) > 1e-12 else 0.0
+    return pvs.through_portals(vis, o, d, t)
 
 
 def locate(boxes: np.ndarray, top: np.ndarray, p: np.ndarray) -> int | None:
@@ -187,7 +206,8 @@ def check(cf: cell.CellFile, pf: poly.PolyFile, opaque: np.ndarray, walk: path.P
     """Render the model from every cell's viewpoints (and the path) and score the PVSs."""
     boxes_world = np.array([c.box for c in cf.cells]).reshape(-1, 2, 3)
     geo = portals.Geometry.build(boxes_world, pf.polygons, opaque)
-    vis = pvs.Visibility(geo, [], [], [])
+    # Portals for telling lines of sight from rays through cracks (whole files only)
+    vis = pvs.Visibility.build(geo) if cf.shard is None else pvs.Visibility(geo, [], [], [])
     index_of = {int(i): k for k, i in enumerate(geo.ids)}
     masks = []
     for c in cf.cells:

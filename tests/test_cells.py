@@ -188,6 +188,19 @@ def test_ray_grazing_where_glass_meets_a_wall_stops_at_the_wall():
     assert_subset(part, pf, opaque)
 
 
+def test_lines_of_sight_pass_through_portals_only():
+    # Two rooms, a doorway y 0.4..0.8, z < 0.9 in the wall x = 1
+    part, pf = two_rooms()
+    vis = visibility(part, pf)
+    o = np.array([0.5, 0.6, 0.5]) - vis.geo.origin
+    through_door = np.array([1.0, 0.0, 0.0])
+    through_wall = np.array([1.0, 0.0, 0.9]) / np.linalg.norm([1.0, 0.0, 0.9])
+    assert pvs.through_portals(vis, o, through_door, 1.4)
+    assert not pvs.through_portals(vis, o, through_wall, 1.0)
+    # A segment that ends before the wall crosses no face
+    assert pvs.through_portals(vis, o, through_wall, 0.5)
+
+
 def test_leak_names_cell_and_face(capsys, tmp_path):
     rects = shell(0, 2, 0, 1, 0, 1, skip=("+z",)) + [rect(2, 1.0, 0, 1, 0, 1)]
     # the +z face has a hole over the left room only

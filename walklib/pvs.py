@@ -410,6 +410,55 @@ def conservative(vis: Visibility, c: int) -> tuple[np.ndarray, dict]:
     return np.flatnonzero(seen).astype(np.int64), {"portal_visits": visits}
 
 
+# ---------------------------------------------------------------- lines of sight
+
+def cell_at(vis: Visibility, p: np.ndarray) -> int:
+    """Index of a cell whose box holds the local point p (within tol), or -1."""
+    boxes, tol = vis.geo.boxes, vis.geo.tol
+    inside = np.flatnonzero(np.all((boxes[:, 0] - tol <= p) & (p <= boxes[:, 1] + tol), axis=1))
+    return int(inside[0]) if len(inside) else -1
+
+
+def through_portals(vis: Visibility, origin: np.ndarray, direction: np.ndarray,
+                    t_end: float) -> bool:
+    """The segment origin + t direction, 0 <= t < t_end, leaves each cell by a portal.
+
+    A line of sight passes from cell to cell through portals only; a ray
+    that crosses a cell face where opaque polygons cover it has slipped
+    through a crack between polygons (single-precision ray casting at a
+    shared or T-junction edge) and sees nothing there. Points within
+    vis.eps of a portal count as in it. Leaving the model ends the walk.
+    """
+    eps = vis.eps
+    step = 10 * vis.geo.tol
+    c = cell_at(vis, origin)
+    t = 0.0
+    leaks: dict[int, list] = {}
+    for op in vis.leaks:
+        leaks.setdefault(op.cell, []).append(op)
+    for _ in range(4 * vis.geo.n_cells + 4):
+        if c < 0:
+            return True
+        lo, hi = vis.geo.boxes[c]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            exits = np.where(direction > 0, (hi - origin) / direction,
+                             np.where(direction < 0, (lo - origin) / direction, np.inf))
+        axis = int(np.argmin(exits))
+        t_exit = float(exits[axis])
+        if t_exit >= t_end - step:
+            return True
+        p = origin + direction * t_exit
+        side = 1 if direction[axis] > 0 else 0
+        u, v = PLANE_AXES[axis]
+        at = shapely.Point(p[u], p[v])
+        if not any(op.axis == axis and op.side == side and op.region.distance(at) <= eps
+                   for op in vis.portals[c] + leaks.get(c, [])):
+            return False
+        t = max(t_exit, t) + step
+        c = cell_at(vis, origin + direction * t)
+    return True
+
+
 # ---------------------------------------------------------------- sampling
 
 def _sampler(vis: Visibility, op: Opening) -> tuple[np.ndarray, np.ndarray]:

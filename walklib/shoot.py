@@ -405,36 +405,65 @@ def _receive(hit, dirs, src, weight, share, normal, rho, glass, received):
     """Deposit every ray's reflected power on the side it met; (N,) bool: it met glass.
 
     The side met is the back when the ray runs along the patch's normal;
-    received[side] += rho[side] * weight[i] * share[src[i]].
+    received[side] += rho[side] * weight[i] * share[src[i]]. Rays come in
+    runs of one shooter (src): a run first sums the weights of its rays per
+    side met, then deposits each side's sum once, so the k circuits are
+    multiplied in per side rather than per ray.
     """
     n = len(normal)
     k = share.shape[1]
     through = np.zeros(len(hit), dtype=np.bool_)
-    for i in range(len(hit)):
-        h = hit[i]
-        if h < 0:
-            continue
-        facing = normal[h, 0] * dirs[i, 0] + normal[h, 1] * dirs[i, 1] + normal[h, 2] * dirs[i, 2]
-        s = h + n if facing > 0 else h
+    acc = np.zeros((2 * n, 3))
+    stamp = np.full(2 * n, -1, dtype=np.int64)
+    touched = np.empty(len(hit), dtype=np.int64)
+    i = 0
+    while i < len(hit):
         row = src[i]
-        for c in range(k):
-            for ch in range(3):
-                received[s, c, ch] += rho[s, ch] * weight[i, ch] * share[row, c, ch]
-        through[i] = glass[h]
+        nt = 0
+        j = i
+        while j < len(hit) and src[j] == row:
+            h = hit[j]
+            if h >= 0:
+                facing = (normal[h, 0] * dirs[j, 0] + normal[h, 1] * dirs[j, 1] +
+                          normal[h, 2] * dirs[j, 2])
+                s = h + n if facing > 0 else h
+                if stamp[s] != i:
+                    stamp[s] = i
+                    touched[nt] = s
+                    nt += 1
+                for ch in range(3):
+                    acc[s, ch] += weight[j, ch]
+                through[j] = glass[h]
+            j += 1
+        for t in range(nt):
+            s = touched[t]
+            for c in range(k):
+                for ch in range(3):
+                    received[s, c, ch] += rho[s, ch] * acc[s, ch] * share[row, c, ch]
+            acc[s, 0] = acc[s, 1] = acc[s, 2] = 0.0
+        i = j
     return through
 
 
 def receive_reference(hit, dirs, src, weight, share, normal, rho, glass, received):
-    """The plain numpy version of _receive (np.bincount bookkeeping)."""
+    """The plain numpy version of _receive, run by run (np.bincount bookkeeping)."""
     met = hit >= 0
     h = hit[met]
     back = np.einsum("ij,ij->i", normal[h], dirs[met]) > 0
     side = h + len(normal) * back
-    power = rho[side][:, None, :] * weight[met][:, None, :] * share[src[met]]  # (m, k, 3)
-    width = power.shape[1] * 3
-    slot = (side[:, None] * width + np.arange(width)).ravel()
-    received += np.bincount(slot, weights=power.ravel(),
-                            minlength=received.size).reshape(received.shape)
+    w, row_of = weight[met], src[met]
+    # Runs of equal src, as the kernel takes them
+    change = np.flatnonzero(np.diff(src)) + 1
+    bounds = np.concatenate([[0], change, [len(src)]])
+    ray_run = np.repeat(np.arange(len(bounds) - 1), np.diff(bounds))[met]
+    for run in np.unique(ray_run):
+        sel = ray_run == run
+        sides, first = np.unique(side[sel], return_index=True)
+        sides = sides[np.argsort(first, kind="stable")]
+        acc = np.stack([np.bincount(side[sel], weights=w[sel, ch], minlength=len(rho))
+                        for ch in range(3)], axis=1)[sides]
+        row = row_of[sel][0]
+        received[sides] += rho[sides][:, None, :] * acc[:, None, :] * share[row][None]
     through = np.zeros(len(hit), dtype=bool)
     through[met] = glass[h]
     return through
