@@ -45,6 +45,8 @@ DEDUPE_FLAGS ?=
 RETESS_FLAGS ?=
 RADIOSITY_FLAGS ?=
 CELLS_FLAGS ?=
+# Processes that share the cells of one cells run (the output is the same bytes)
+JOBS ?= $(shell nproc 2>/dev/null || echo 1)
 REPORT_FLAGS ?=
 RENDER_FLAGS ?=
 FPS ?= 30
@@ -110,9 +112,9 @@ samples/%.dxf samples/%.path samples/%.lum samples/%.scmap: $$(dir samples/$$*)g
 
 # Potentially visible sets: conservative (MODEL.cell) and sampled (MODEL.s.cell).
 %.cell: %.partition %.poly %.sc | $(STAMP)
-	$(BIN)/cells --sc $*.sc $(CELLS_FLAGS) $*.partition $*.poly -o $@
+	$(BIN)/cells --sc $*.sc --jobs $(JOBS) $(CELLS_FLAGS) $*.partition $*.poly -o $@
 %.s.cell: %.partition %.poly %.sc | $(STAMP)
-	$(BIN)/cells --method sampling --sc $*.sc $(CELLS_FLAGS) $*.partition $*.poly -o $@
+	$(BIN)/cells --method sampling --sc $*.sc --jobs $(JOBS) $(CELLS_FLAGS) $*.partition $*.poly -o $@
 
 # A PVS measured against the truth: false-invisible pixels and overestimate.
 %.pvscheck.txt: %.cell %.poly %.sc %.path | $(STAMP)
@@ -209,7 +211,8 @@ reports: $(foreach s,$(SAMPLES),samples/$(s)/$(s).report/report.md)
 table1: $(STAMP) $(foreach s,$(SAMPLES),samples/$(s)/$(s).poly samples/$(s)/$(s).sc)
 	@mkdir -p build/bench
 	@( $(foreach s,$(SAMPLES),$(BIN)/table1 --run samples/$(s)/$(s).poly --sc samples/$(s)/$(s).sc \
-	  --methods sampling,conservative,hybrid --partition-flags="$(strip $(call partition_flags,$(s)))" &&) \
+	  --methods sampling,conservative,hybrid --jobs $(JOBS) \
+	  --partition-flags="$(strip $(call partition_flags,$(s)))" &&) \
 	  true ) | tee build/bench/table1.md
 
 ## bench-visibility: sample budget against false-invisible pixels, PVS size and time (office, hall)

@@ -111,7 +111,7 @@ OPTIONS = [
                  "block visibility. Without it every polygon is opaque."),
     cli.Opt("--method", default="conservative", choices=cell.METHODS,
             help="How the PVS is found."),
-    cli.Opt("--samples", type=int, default=32768, metavar="N",
+    cli.Opt("--samples", type=int, default=65536, metavar="N",
             help="Ray budget per cell of the sampling and hybrid methods."),
     cli.Opt("--seed", type=int, default=1, metavar="S", help="Seed of the ray sampling."),
     cli.Opt("--cells", type=cell_range, metavar="FIRST:LAST",

@@ -19,7 +19,8 @@ DESCRIPTION
     With --run, table1 runs partition and then cells for each method as
     child processes, in a temporary folder, and times them itself: the time
     is partition's plus cells' wall time, the memory the larger of the two
-    peak resident sizes (from os.wait4). A failing child stops table1 with
+    peak resident sizes (from os.wait4; with --jobs, that of the largest
+    process, not their sum). A failing child stops table1 with
     its message.
 
 OPTIONS
@@ -60,6 +61,8 @@ OPTIONS = [
     cli.Opt("--methods", default="conservative,sampling", metavar="LIST",
             help="Comma-separated methods for --run."),
     cli.Opt("--samples", type=int, metavar="N", help="cells --samples for --run."),
+    cli.Opt("--jobs", type=int, default=1, metavar="N",
+            help="cells --jobs for --run: processes that share the cells."),
     cli.Opt("--partition-flags", default="", metavar="FLAGS",
             help="Further options for partition under --run, as one string."),
 ]
@@ -127,7 +130,7 @@ def timed(argv: list[str], out_path: str) -> tuple[float, float]:
 
 
 def run_model(poly_path: str, sc_path: str | None, methods: list[str], samples: int | None,
-              partition_flags: str, msgs: cli.Messages) -> list[Row]:
+              partition_flags: str, msgs: cli.Messages, jobs: int = 1) -> list[Row]:
     """Partition the model and find its PVSs by each method, timing every step."""
     rows = []
     model = os.path.splitext(os.path.basename(poly_path))[0]
@@ -141,7 +144,8 @@ def run_model(poly_path: str, sc_path: str | None, methods: list[str], samples: 
             cell_path = os.path.join(tmp, f"{method}.cell")
             extra = ["--samples", str(samples)] if samples is not None else []
             s, mb = timed([sys.executable, "-m", "stages.cells", "-q", part_path, poly_path,
-                           *sc_args, "--method", method, *extra], cell_path)
+                           *sc_args, "--method", method, "--jobs", str(jobs), *extra],
+                          cell_path)
             msgs.info(f"{model}: cells --method {method} {s:.2f} s")
             row = row_of(cell.read(cell_path), model)
             row.seconds, row.megabytes = part_s + s, max(part_mb, mb)
@@ -164,7 +168,10 @@ def _work(args, msgs: cli.Messages):
         rows.append(row_of(cf, os.path.splitext(os.path.basename(name))[0]))
     if args.run:
         cli.read_input(args.run)
-        rows += run_model(args.run, args.sc, methods, args.samples, args.partition_flags, msgs)
+        if args.jobs < 1:
+            raise cli.StageError(f"--jobs {args.jobs}: must be at least 1", cli.EXIT_USAGE)
+        rows += run_model(args.run, args.sc, methods, args.samples, args.partition_flags, msgs,
+                          args.jobs)
     if not rows:
         raise cli.StageError("give .cell files or --run MODEL.poly", cli.EXIT_USAGE)
     cli.write_output("-", markdown(rows).encode())

@@ -93,7 +93,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("models", nargs="*", default=["office", "hall"])
     ap.add_argument("--out", default=os.path.join(ROOT, "build", "bench"))
-    ap.add_argument("--budgets", default="512,2048,8192,32768")
+    ap.add_argument("--budgets", default="1024,4096,16384,65536")
     ap.add_argument("--points", type=int, default=100)
     ap.add_argument("--size", type=int, default=32)
     args = ap.parse_args()

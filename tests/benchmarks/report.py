@@ -68,7 +68,7 @@ SECTIONS = ["Build", "Table 1", "Visibility", "Radiosity", "Display", "Rendering
             "Radiosity against Mitsuba 3 at equal error"]
 
 # Budgets of the full and the quick run
-FULL = SimpleNamespace(budgets=[512, 2048, 8192, 32768], points=32, size=32,
+FULL = SimpleNamespace(budgets=[1024, 4096, 16384, 65536], points=32, size=32,
                        check_fps=5.0, table_samples=8192, shots=[100, 300, 1000, 3000],
                        rays=[2e4, 1e5, 5e5],
                        patch_sizes=["60in", "30in"], patches=48, spp=512,
