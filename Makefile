@@ -151,7 +151,8 @@ samples/%.dxf samples/%.path samples/%.lum samples/%.scmap: $$(dir samples/$$*)g
 # A video of the frames, where ffmpeg is installed.
 %.mp4: %.frames/.done
 	@command -v ffmpeg >/dev/null || { echo "make: ffmpeg not found; the PNG frames are in $*.frames/" >&2; exit 1; }
-	ffmpeg -y -loglevel error -framerate $(FPS) -i '$*.frames/frame.%04d.png' -c:v libx264 -pix_fmt yuv420p $@
+	ffmpeg -y -loglevel error -framerate $(FPS) -pattern_type glob -i '$*.frames/frame.*.png' \
+	  -vf 'pad=ceil(iw/2)*2:ceil(ih/2)*2' -c:v libx264 -pix_fmt yuv420p $@
 
 # Everything one model's walkthrough needs from its DXF: the repaired model,
 # visibility, radiosity, display, frames along its path and the map view.

@@ -283,6 +283,10 @@ def camera_at(df: display_format.DisplayFile, walk: path_format.Path, t: float,
               width: int, height: int) -> camera.Camera:
     eye, target, up, fov = walk.pose_at(t)
     near, far = camera.depth_range(eye, df.bounds)
+    cell = df.locate(eye)
+    if cell is not None and cell >= 0:
+        # Near a wall, the near plane must not cut through it
+        near = camera.near_within(near, eye, df.cell_boxes[cell], fov, width, height)
     return camera.Camera.from_pose(eye, target, up, fov, width, height, near, far)
 
 

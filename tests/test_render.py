@@ -12,6 +12,7 @@ model.
 from __future__ import annotations
 
 import json
+import pathlib
 
 import numpy as np
 import OpenImageIO as oiio
@@ -425,6 +426,135 @@ def test_sample_pvs_images_equal_whole_model_images(threeroom):
             assert np.array_equal(a, b), f"cell {cell}, eye {eye.tolist()}"
 
 
+# ---------------------------------------------------------------- the office and hall samples
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+# Eyes per cell: the office has 875 cells, many of them hollows inside walls, the hall 52
+EYES_PER_CELL = {"office": 2, "hall": 20}
+
+
+@pytest.fixture(scope="module", params=sorted(EYES_PER_CELL))
+def big_sample(request, tmp_path_factory):
+    """(name, display) of a sample's conservative .cell through mkdisplay --flat."""
+    name = request.param
+    model = ROOT / "samples" / name / name
+    inputs = [pathlib.Path(f"{model}.{ext}") for ext in ("poly", "sc", "partition", "cell", "template")]
+    missing = [str(f.relative_to(ROOT)) for f in inputs if not f.exists()]
+    if missing:
+        pytest.skip(f"{', '.join(missing)} not built (make {' '.join(missing)})")
+    mkdisplay = pytest.importorskip("stages.mkdisplay")
+    out = str(tmp_path_factory.mktemp(name) / f"{name}.display")
+    assert mkdisplay.main(["-q", "--flat"] + [str(f) for f in inputs] + ["-o", out]) == 0
+    return name, display.read(out)
+
+
+def camera_in_cell(df, cell, eye, gaze, fov, width, height) -> camera.Camera:
+    """A camera at eye whose near rectangle lies inside the cell's box, as render's.
+
+    The render stage's near distance is a thousandth of the model's diagonal
+    (1.9 in for the office, 0.12 ft for the hall); from an eye nearer a wall
+    than that, as in the hollows inside walls (6 to 12 in thick), the near
+    plane would cut the wall, so render shrinks it (camera.near_within).
+    """
+    near, far = camera.depth_range(eye, df.bounds)
+    near = camera.near_within(near, eye, df.cell_boxes[cell], fov, width, height)
+    return camera.Camera.from_pose(eye, eye + gaze, [0, 0, 1], fov, width, height, near, far)
+
+
+class RayCaster:
+    """Exact rays through pixels' sample points, to tell cracks from PVS misses.
+
+    The rasteriser is watertight only where triangles share an edge's two
+    snapped end points. Where two faces meet along a line but not at the
+    same vertices (a T-junction: the full-height wall beside a door meets
+    the wall over the door along the jamb line, but its edge runs past the
+    door head) or the near plane clips them differently, a sample point
+    within a few hundredths of a pixel of that line can fall between them,
+    and the whole model shows what lies behind the wall there. A differing
+    pixel is such a crack when its exact ray passes within CRACK pixels of
+    two or more front faces of the cell's PVS, meeting there, before
+    anything else; a pixel with any other first face is a PVS miss.
+    """
+
+    CRACK = 1.0 / 64.0      # pixels
+
+    def __init__(self, mesh):
+        tri = mesh.vertices[mesh.triangles]
+        self.a = tri[:, 0]
+        self.starts = [tri[:, 1], tri[:, 2], tri[:, 0]]
+        self.edges = [tri[:, 2] - tri[:, 1], tri[:, 0] - tri[:, 2], tri[:, 1] - tri[:, 0]]
+        self.normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])   # to the front
+        self.face = np.searchsorted(mesh.offsets, np.arange(len(tri)), side="right") - 1
+
+    def first_faces(self, cam: camera.Camera, i: int, j: int) -> set[int]:
+        """The front faces that the ray of pixel (i, j) meets first, edges widened by CRACK."""
+        ndc_x, ndc_y = 2.0 * (i + 0.5) / cam.width - 1.0, 1.0 - 2.0 * (j + 0.5) / cam.height
+        world_from_clip = np.linalg.inv(cam.clip_from_world)
+        ends = np.array([[ndc_x, ndc_y, -1.0, 1.0], [ndc_x, ndc_y, 1.0, 1.0]]) @ world_from_clip.T
+        origin, target = ends[:, :3] / ends[:, 3:]     # on the near and the far plane
+        d = target - origin
+        length = np.linalg.norm(d)
+        unit = d / length
+        radians = 2.0 / (cam.height * cam.clip_from_camera[1, 1]) * self.CRACK
+        facing = self.normal @ d
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = ((self.a - origin) * self.normal).sum(axis=1) / facing * length
+            hit = (facing < 0) & (t >= 0) & (t <= length)
+            point = origin + t[:, None] * unit
+            for start, edge in zip(self.starts, self.edges):
+                # Inside this edge, or passing within the slack of its line
+                inside = (np.cross(edge, point - start) * self.normal).sum(axis=1) >= 0
+                across = np.cross(unit, edge)
+                gap = np.abs(((start - origin) * across).sum(axis=1)) / np.linalg.norm(across, axis=1)
+                hit &= inside | (gap <= radians * t)
+        if not hit.any():
+            return set()
+        first = t[hit].min()
+        # Faces meeting at the ray's first point: hit within a few slacks of it
+        return set(self.face[hit & (t <= first + 8.0 * radians * first + 1e-9 * first)].tolist())
+
+
+@pytest.mark.slow
+def test_office_and_hall_pvs_images_equal_whole_model_images(big_sample):
+    """As for the three-room sample, at random eyes in every cell of the office and the hall.
+
+    Every pixel that differs must be a crack (RayCaster): seen through a
+    crack, the whole model shows a face that the cell's PVS rightly leaves
+    out, since the exact ray meets a wall of the PVS first.
+    """
+    name, df = big_sample
+    width, height = 64, 48
+    pvs = render.Viewer(df, render.Settings(width=width, height=height))
+    whole = render.Viewer(df, render.Settings(width=width, height=height, use_pvs=False))
+    levels = tuple(float(c["level"]) for c in df.circuits)
+    rays = RayCaster(pvs.mesh("coarse", levels))
+    rng = np.random.default_rng(1990)
+    images = cracks = 0
+    for cell in range(len(df.cell_boxes)):
+        lo, hi = df.cell_boxes[cell]
+        margin = 0.02 * (hi - lo)
+        listed = set(df.cell_list(cell).tolist())
+        for _ in range(EYES_PER_CELL[name]):
+            eye = rng.uniform(lo + margin, hi - margin)
+            cam = camera_in_cell(df, cell, eye, rng.normal(size=3), rng.uniform(45, 100),
+                                 width, height)
+            assert df.locate(eye) == cell, f"{name}: eye {eye.tolist()} not in cell {cell}"
+            a, _, _ = pvs.draw("coarse", levels, cam, pvs.visible(cam, cell))
+            b, _, _ = whole.draw("coarse", levels, cam, whole.visible(cam, cell))
+            images += 1
+            differ = np.argwhere(np.any(a != b, axis=2))
+            misses = [(int(i), int(j)) for j, i in differ
+                      if len(rays.first_faces(cam, i, j) & listed) < 2]
+            assert not misses, (
+                f"{name}: cell {cell}, eye {eye.tolist()}: {len(differ)} pixels differ, "
+                f"{len(misses)} of them not through a crack between faces of the cell's PVS, "
+                f"e.g. pixel {misses[0]} (first faces along its ray: "
+                f"{sorted(rays.first_faces(cam, *misses[0]))})")
+            cracks += len(differ)
+    # Cracks are rare: a few pixels in thousands of images
+    assert cracks <= 1e-4 * images * width * height, f"{name}: {cracks} pixels through cracks"
+
+
 def test_main_counts_frames_with_the_eye_outside_every_cell(tmp_path, capsys):
     dpath, _ = _write_inputs(tmp_path)
     outside = path.Path("m", "outside", 2.0, [
@@ -472,3 +602,17 @@ def test_vertex_colours_are_recomputed_only_when_the_levels_change(rooms, monkey
     # At most one product per level (coarse, patches) for each set of levels
     assert len(calls) <= 2 * (changes + 1)
     assert len(set(calls)) == changes + 1
+
+
+def test_near_plane_stays_inside_the_cell_of_the_eye():
+    box = np.array([[0.0, 0.0, 0.0], [1.0, 0.1, 1.0]])      # a thin cell, y 0..0.1
+    eye = np.array([0.5, 0.02, 0.5])
+    near = camera.near_within(0.1, eye, box, 90.0, 64, 48)
+    cam = camera.Camera.from_pose(eye, eye + [0, 1, 0], [0, 0, 1], 90.0, 64, 48, near, 10.0)
+    # The corners of the near rectangle lie inside the box
+    world_from_clip = np.linalg.inv(cam.clip_from_world)
+    corners = np.array([[x, y, -1.0, 1.0] for x in (-1, 1) for y in (-1, 1)]) @ world_from_clip.T
+    corners = corners[:, :3] / corners[:, 3:]
+    assert np.all(corners >= box[0]) and np.all(corners <= box[1])
+    # Far from every wall the near distance is left alone
+    assert camera.near_within(0.01, [0.5, 0.05, 0.5], box, 90.0, 64, 48) == 0.01

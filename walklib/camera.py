@@ -76,6 +76,22 @@ def depth_range(eye, bounds) -> tuple[float, float]:
     return near, max(far * 1.01, 2.0 * near)
 
 
+def near_within(near: float, eye, box, fov: float, width: int, height: int,
+                floor: float = 1e-3) -> float:
+    """near, shrunk so that the near rectangle's corners stay inside the box.
+
+    The near plane of an eye closer to a wall than `near` would cut the
+    wall and show what lies behind it. box : (2, 3), the cell holding the
+    eye; the result is at least floor * near (an eye on the box's face).
+    """
+    lo, hi = np.asarray(box, dtype=np.float64)
+    eye = np.asarray(eye, dtype=np.float64)
+    half = np.tan(np.radians(fov) / 2.0)
+    reach = np.sqrt(1.0 + half * half * (1.0 + (width / height) ** 2))   # corner / near
+    clearance = min(float((eye - lo).min()), float((hi - eye).min()))
+    return float(max(min(near, 0.9 * clearance / reach), floor * near))
+
+
 @dataclass
 class Camera:
     """A pinhole camera at one pose, for a raster of width x height pixels."""
