@@ -14,7 +14,10 @@ DESCRIPTION
     one, is missing. A pixel whose ray crosses a cell face where opaque
     polygons cover it has slipped through a crack between polygons (single
     precision ray casting at a shared or T-junction edge): it is no line
-    of sight and is not counted (walklib/pvs.py, through_portals).
+    of sight and is not counted. A crack is a hairline: a missing pixel
+    whose ray, turned by 1e-4 radians two ways, meets only PVS polygons
+    both times is walked from cell to cell (walklib/pvs.py,
+    through_portals), and counts only if it leaves every cell by a portal.
 
     Viewpoints: the eight corners of every cell (moved inward by a
     thousandth of the cell's size) and --points low-discrepancy (Halton)
@@ -59,6 +62,8 @@ from walklib import cli, portals, pvs
 from walklib.camera import look_at
 
 PROG = "pvscheck"
+# Radians by which a wrong pixel's ray is turned to tell a crack from a region
+SWERVE = 1e-4
 FRAME_SIZE = (128, 96)
 
 OPTIONS = [
@@ -172,12 +177,29 @@ def false_shares(vis: pvs.Visibility, origins: np.ndarray, directions: np.ndarra
     o = np.repeat(origins, r, axis=0)
     d = np.tile(directions, (len(origins), 1))
     ray, polygon = pvs.layered_hits(vis, o, d)
-    # A ray that slipped through a crack between polygons is no line of sight
+    # A ray that slipped through a crack between polygons is no line of sight.
+    # Cracks are hairlines: two rays turned by SWERVE off a wrong pixel's ray
+    # miss them, while a missing region is seen by at least one. Only pixels
+    # where both swerved rays meet PVS polygons alone are walked cell by cell.
     bad = np.flatnonzero(~in_pvs[polygon])
-    keep = np.array([_line_of_sight(vis, o[ray[i]], d[ray[i]], polygon[i]) for i in bad],
+    suspect_rays = np.unique(ray[bad])
+    real = np.zeros(len(o), dtype=bool)
+    if len(suspect_rays):
+        ds = d[suspect_rays]
+        e1 = np.cross(ds, np.where(np.abs(ds[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]]))
+        e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+        e2 = np.cross(ds, e1)
+        for e in (e1, e2):
+            turned = ds + SWERVE * e
+            turned /= np.linalg.norm(turned, axis=1, keepdims=True)
+            r2, p2 = pvs.layered_hits(vis, o[suspect_rays], turned)
+            real[suspect_rays[np.unique(r2[~in_pvs[p2]])]] = True
+    walk = bad[~real[ray[bad]]]
+    keep = np.array([_line_of_sight(vis, o[ray[i]], d[ray[i]], polygon[i]) for i in walk],
                     dtype=bool).reshape(-1)
-    cracks = np.unique(ray[bad[~keep]])
-    wrong = np.unique(ray[bad[keep]])
+    real[ray[walk[keep]]] = True
+    cracks = np.setdiff1d(suspect_rays, np.flatnonzero(real))
+    wrong = np.flatnonzero(real)
     counts = np.bincount(wrong // r, minlength=len(origins))
     seen = np.unique(polygon[~np.isin(ray, cracks)])
     return counts / r, seen
