@@ -60,6 +60,7 @@ class Visibility:
     leaks: list
     _stacks: dict = field(default_factory=dict)
     _split: tuple | None = None
+    _leaks_by_cell: dict | None = None
     _samplers: dict = field(default_factory=dict)
 
     @classmethod
@@ -70,6 +71,14 @@ class Visibility:
     @property
     def eps(self) -> float:
         return SLACK * self.geo.tol
+
+    def leaks_by_cell(self) -> dict[int, list]:
+        """cell -> its Openings to the outside."""
+        if self._leaks_by_cell is None:
+            self._leaks_by_cell = {}
+            for op in self.leaks:
+                self._leaks_by_cell.setdefault(op.cell, []).append(op)
+        return self._leaks_by_cell
 
     def scenes(self) -> tuple[RayScene, RayScene | None]:
         """Ray scenes of the opaque and of the transparent polygons (None if none)."""
@@ -433,9 +442,7 @@ def through_portals(vis: Visibility, origin: np.ndarray, direction: np.ndarray,
     step = 10 * vis.geo.tol
     c = cell_at(vis, origin)
     t = 0.0
-    leaks: dict[int, list] = {}
-    for op in vis.leaks:
-        leaks.setdefault(op.cell, []).append(op)
+    leaks = vis.leaks_by_cell()
     for _ in range(4 * vis.geo.n_cells + 4):
         if c < 0:
             return True
