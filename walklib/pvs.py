@@ -210,7 +210,8 @@ def separating_planes(a: np.ndarray, b: np.ndarray, eps: float) -> np.ndarray:
 
 @numba.njit(cache=True)
 def _clip(poly, planes, eps):
-    """The kernel of `clip_convex`: a (k, 3) polygon, k = 0 when nothing is left."""
+    """The (k, 3) convex polygon cut to the positive side of each plane, each moved eps
+    toward its negative side first (the result errs large); k = 0 when nothing is left."""
     for p in range(len(planes)):
         n0, n1, n2, d = planes[p]
         k = len(poly)
@@ -250,20 +251,9 @@ def _step(target, src, window, planes, eps):
     return clipped, narrowed
 
 
-def clip_convex(poly: np.ndarray, planes: np.ndarray, eps: float) -> np.ndarray | None:
-    """The (k, 3) convex polygon cut to the positive side of each plane, less eps.
-
-    Returns None when nothing is left. Each plane is moved eps toward its
-    negative side first, so the result errs large.
-    """
-    out = _clip(np.ascontiguousarray(poly, dtype=np.float64),
-                np.ascontiguousarray(planes, dtype=np.float64).reshape(-1, 4), eps)
-    return out if len(out) >= 3 else None
-
-
 @numba.njit(cache=True)
 def _inside_kernel(outer, inner, u, v, eps):
-    """The kernel of `_inside`."""
+    """Convex `inner` lies within convex `outer` ((k, 3) each, in a plane), in (u, v)."""
     ko = len(outer)
     area2 = 0.0
     for i in range(ko):
@@ -279,12 +269,6 @@ def _inside_kernel(outer, inner, u, v, eps):
             if cross * sign / length < -eps:
                 return False
     return True
-
-
-def _inside(outer: np.ndarray, inner: np.ndarray, axis: int, eps: float) -> bool:
-    """Convex (k, 3) `inner` lies within convex `outer`, both in a plane of `axis`."""
-    u, v = PLANE_AXES[axis]
-    return bool(_inside_kernel(outer, inner, u, v, eps))
 
 
 @numba.njit(cache=True)
@@ -316,26 +300,14 @@ def _seen_through(vis: Visibility, c: int, planes: np.ndarray, eps: float) -> np
 def _hull(points: np.ndarray, axis: int) -> np.ndarray:
     """(k, 3) convex hull, in order, of (n, 3) points lying in a plane of `axis`."""
     u, v = PLANE_AXES[axis]
-    pts = np.unique(points, axis=0)
-    order = np.lexsort((pts[:, v], pts[:, u]))
-    pts = pts[order]
-    if len(pts) < 3:
-        return pts
-
-    def chain(seq):
-        out = []
-        for p in seq:
-            while len(out) >= 2:
-                a, b = out[-2], out[-1]
-                if (b[u] - a[u]) * (p[v] - a[v]) - (b[v] - a[v]) * (p[u] - a[u]) <= 0:
-                    out.pop()
-                else:
-                    break
-            out.append(p)
-        return out
-
-    lower, upper = chain(pts), chain(pts[::-1])
-    return np.array(lower[:-1] + upper[:-1])
+    hull = shapely.MultiPoint(points[:, [u, v]]).convex_hull
+    if hull.geom_type != "Polygon":
+        return points
+    uv = np.asarray(hull.exterior.coords)[:-1]
+    out = np.empty((len(uv), 3))
+    out[:, axis] = points[0, axis]
+    out[:, u], out[:, v] = uv[:, 0], uv[:, 1]
+    return out
 
 
 def _heading(signs: tuple, op: Opening) -> tuple | None:
