@@ -45,7 +45,7 @@ DEDUPE_FLAGS ?=
 RETESS_FLAGS ?=
 RADIOSITY_FLAGS ?=
 CELLS_FLAGS ?=
-# Processes that share the cells of one cells run (the output is the same bytes)
+# Processes that share one cells run or one radiosity run's dicing (the output is the same bytes)
 JOBS ?= $(shell nproc 2>/dev/null || echo 1)
 REPORT_FLAGS ?=
 RENDER_FLAGS ?=
@@ -121,7 +121,7 @@ samples/%.dxf samples/%.path samples/%.lum samples/%.scmap: $$(dir samples/$$*)g
 	$(BIN)/pvscheck --sc $*.sc --path $*.path $*.cell $*.poly > $@
 
 %.1.patch: %.poly %.sc %.circuit | $(STAMP)
-	$(BIN)/radiosity $(RADIOSITY_FLAGS) $*.poly $*.sc $*.circuit -o $@
+	$(BIN)/radiosity --jobs $(JOBS) $(RADIOSITY_FLAGS) $*.poly $*.sc $*.circuit -o $@
 
 %.0.patch: %.1.patch %.poly | $(STAMP)
 	$(BIN)/coarsen --poly $*.poly $< -o $@

@@ -44,7 +44,9 @@ DESCRIPTION
     (the system is linear, so circuits solve apart); --merge joins shard
     files of the same model into one. The output is deterministic for a
     --seed. Rounds shoot every side with at least --batch times the
-    largest unshot power in one ray casting call.
+    largest unshot power in one ray casting call. --jobs N dices the
+    polygons in N processes; the file is the same for any N. stderr gives
+    the wall time of each phase (dicing, shooting, packaging).
 
 OPTIONS
 
@@ -54,7 +56,7 @@ FILES
     schemas/circuit.md.
 
 EXAMPLES
-    radiosity hall.poly hall.sc hall.circuit > hall.1.patch
+    radiosity --jobs 2 hall.poly hall.sc hall.circuit > hall.1.patch
     radiosity office.poly office.sc office.circuit --patch-size 0.5m --residual 0.02 > office.1.patch
     radiosity m.poly m.sc m.circuit --circuits C01,C02 -o a.1.patch
     radiosity m.poly m.sc m.circuit --circuit-range 2:5 -o b.1.patch
@@ -66,6 +68,7 @@ SEE ALSO
 from __future__ import annotations
 
 import math
+import multiprocessing
 import re
 import resource
 import time
@@ -113,6 +116,8 @@ OPTIONS = [
     cli.Opt("--seed", type=int, default=1, help="Seed of the ray sampling."),
     cli.Opt("--engine", default="embree", choices=("embree", "reference"),
             help="Ray casting: Embree, or the plain numpy reference (small scenes)."),
+    cli.Opt("--jobs", type=int, default=1, metavar="N",
+            help="Dice the polygons in N processes (the output is the same for any N)."),
 ]
 
 
@@ -154,12 +159,40 @@ def select_circuits(cf: circuit.CircuitFile, names: str | None,
     return chosen
 
 
-def dice_model(pf: poly.PolyFile, size: float) -> list[dice.Diced]:
-    """Every polygon's patches, cut first along its lines of contact."""
+# What the dicing workers of --jobs share (set before they are forked)
+_DICING: dict = {}
+
+
+def _dice_range(bounds: tuple[int, int]) -> list[dice.Diced]:
+    """The patches of polygons bounds[0] <= i < bounds[1] of the shared model."""
+    polygons, size, cuts = _DICING["polygons"], _DICING["size"], _DICING["cuts"]
+    return [dice.dice_polygon(polygons[i].vertices, polygons[i].normal, size, cuts[i])
+            for i in range(*bounds)]
+
+
+def dice_model(pf: poly.PolyFile, size: float, jobs: int = 1,
+               msgs: cli.Messages | None = None) -> list[dice.Diced]:
+    """Every polygon's patches, cut first along its lines of contact.
+
+    jobs > 1 dices runs of polygons in that many forked processes; the
+    patches are the same whatever the number.
+    """
+    msgs = msgs or cli.Messages(PROG, quiet=True)
     cuts = dice.contact_segments([p.vertices for p in pf.polygons],
                                  [p.normal for p in pf.polygons])
-    return [dice.dice_polygon(p.vertices, p.normal, size, c)
-            for p, c in zip(pf.polygons, cuts)]
+    n = len(pf.polygons)
+    step = max(1, min(256, -(-n // max(1, 8 * jobs))))
+    runs = [(a, min(n, a + step)) for a in range(0, n, step)]
+    _DICING.update(polygons=pf.polygons, size=size, cuts=cuts)
+    try:
+        if jobs > 1 and len(runs) > 1:
+            with multiprocessing.get_context("fork").Pool(jobs) as pool:
+                parts = list(msgs.progress(pool.imap(_dice_range, runs), len(runs), "dicing"))
+        else:
+            parts = [_dice_range(r) for r in msgs.progress(runs, len(runs), "dicing")]
+    finally:
+        _DICING.clear()
+    return [d for part in parts for d in part]
 
 
 def build_patches(pf: poly.PolyFile, scf: sc.ScFile, diced: list[dice.Diced]):
@@ -176,15 +209,18 @@ def build_patches(pf: poly.PolyFile, scf: sc.ScFile, diced: list[dice.Diced]):
             raise cli.StageError(f"polygon {p.id}: surface {p.surface!r} is not in the .sc "
                                  f"({(p.source or {}).get('type', '?')} "
                                  f"{(p.source or {}).get('handle', '?')})")
-        for ids in d.patches:
-            c = d.vertices[ids + [ids[-1]] * (4 - len(ids))]
-            corners.append(c)
+        if all(len(ids) == 4 for ids in d.patches):
+            at = np.asarray(d.patches, dtype=np.int64).reshape(-1, 4)
+        else:
+            at = np.array([ids + [ids[-1]] * (4 - len(ids)) for ids in d.patches],
+                          dtype=np.int64).reshape(-1, 4)
+        corners.append(d.vertices[at])
         owner.append(np.full(len(d.patches), index))
         # The back of a one-sided surface takes no part in the lighting: black
         back = s.back_reflectance if s.two_sided else [0.0, 0.0, 0.0]
         rho.append(np.tile([s.reflectance, back], (len(d.patches), 1, 1)))
         tau.append(np.tile(s.transmittance, (len(d.patches), 1)))
-    corners = np.asarray(corners).reshape(-1, 4, 3)
+    corners = np.concatenate(corners).reshape(-1, 4, 3) if corners else np.zeros((0, 4, 3))
     owner = np.concatenate(owner) if owner else np.zeros(0, np.int64)
     normals = np.array([p.normal for p in pf.polygons]).reshape(-1, 3)[owner]
     area = corner_areas(corners) * m2_per_unit2
@@ -247,12 +283,13 @@ def radiosity(pf: poly.PolyFile, scf: sc.ScFile, cf: circuit.CircuitFile, *,
               patch_size: float, chosen: list[circuit.Circuit] | None = None,
               residual: float = 0.01, rays: float = 2e5, max_shots: int = 0,
               max_rays: int = 0, batch: float = 0.25, ambient: bool = False, seed: int = 1,
-              engine: str = "embree", provenance: list | None = None, msgs=None):
+              engine: str = "embree", provenance: list | None = None, msgs=None,
+              jobs: int = 1):
     """Dice, shoot and package the solution: (patch.PatchFile, shoot.Solution)."""
     msgs = msgs or cli.Messages(PROG, quiet=True)
     chosen = list(cf.circuits) if chosen is None else chosen
     t0 = time.perf_counter()
-    diced = dice_model(pf, patch_size)
+    diced = dice_model(pf, patch_size, jobs, msgs)
     patches, owner = build_patches(pf, scf, diced)
     emission, lights = emission_of(pf, cf, chosen, patches, owner, rays, msgs)
     lit = luminance_per_circuit(emission, lights, len(chosen))
@@ -271,13 +308,16 @@ def radiosity(pf: poly.PolyFile, scf: sc.ScFile, cf: circuit.CircuitFile, *,
         values = values + ambient_term(patches, sol.radiosity, sol.unshot)
     # Package the patches per polygon with their vertex colours
     starts = np.concatenate([[0], np.cumsum([len(d.patches) for d in diced])])
+    # Both sides resampled at once: (n, 2, k, 3) per patch
+    colours = resample.resample_many([len(d.vertices) for d in diced],
+                                     [d.patches for d in diced],
+                                     values.transpose(1, 0, 2, 3), patches.area)
     records = []
     for i, (p, d) in enumerate(zip(pf.polygons, diced)):
         sl = slice(starts[i], starts[i + 1])
         sides = {"front": values[0, sl], "back": values[1, sl]}
-        colours = {s: resample.resample(d.vertices, d.patches, v, patches.area[sl])
-                   for s, v in sides.items()}
-        records.append(patch.PatchPolygon(p.id, d.vertices, d.patches, sides, colours))
+        vc = {"front": colours[i][:, 0], "back": colours[i][:, 1]}
+        records.append(patch.PatchPolygon(p.id, d.vertices, d.patches, sides, vc))
     records.sort(key=lambda r: r.polygon)
     solver = {"shots": sol.shots, "seed": seed,
               "residual": [float(r) for r in sol.residual],
@@ -386,6 +426,8 @@ def _work(args, msgs) -> None:
         return
     if len(inputs) != 3:
         raise cli.StageError("expected MODEL.poly MODEL.sc MODEL.circuit", cli.EXIT_USAGE)
+    if args.jobs < 1:
+        raise cli.StageError(f"--jobs {args.jobs}: must be at least 1", cli.EXIT_USAGE)
     pf, scf, cf = (_read(m, i) for m, i in zip((poly, sc, circuit), inputs))
     chosen = select_circuits(cf, args.circuits, args.circuit_range)
     size = parse_length(args.patch_size, pf.units)
@@ -396,7 +438,7 @@ def _work(args, msgs) -> None:
                            residual=args.residual, rays=args.rays, max_shots=args.max_shots,
                            max_rays=int(args.max_rays), batch=args.batch,
                            ambient=args.ambient, seed=args.seed, engine=args.engine,
-                           provenance=provenance, msgs=msgs)
+                           provenance=provenance, msgs=msgs, jobs=args.jobs)
     seconds = time.perf_counter() - started
     msgs.info(f"{len(pf.polygons)} polygons, {pfile.counts['patches']} patches, "
               f"{len(chosen)} circuits; {sol.shots} shots, {sol.rays} rays in "

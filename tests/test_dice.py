@@ -171,3 +171,19 @@ def test_clipped_convex_cells_are_fans_of_quads():
     d = dice.dice_polygon(heptagon, UP, 3.0)
     assert sorted(len(p) for p in d.patches) == [3, 4, 4]
     _check(d, heptagon, UP, 3.0)
+
+
+def test_rectangle_inner_cuts_match_the_general_test():
+    """The box shortcut keeps exactly the cuts that the polygon test keeps."""
+    rng = np.random.default_rng(3)
+    lo, hi = np.array([0.0, 0.0]), np.array([4.0, 3.0])
+    region = dice._region(np.array([[0, 0], [4, 0], [4, 3], [0, 3]], float))
+    # Along the edges, outside, across, inside, and just inside the margin
+    segs = [[[0, 0], [4, 0]], [[4, 0], [4, 3]], [[-1, 1], [-1, 2]], [[-1, 1], [5, 1]],
+            [[1, 1], [2, 2]], [[1e-4, 0.5], [1e-4, 2.5]], [[2, 3], [2, 4]]]
+    segs += rng.uniform(-1, 5, (200, 2, 2)).tolist()
+    cuts = np.array(segs, float)
+    box = dice._inner_cuts_box(lo, hi, cuts, 4.0)
+    general = dice._inner_cuts(region, cuts, 4.0)
+    assert len(general) > 50
+    assert np.array_equal(box, general)

@@ -315,6 +315,16 @@ def test_stage_runs_deterministic_and_merges(tmp_path, capsys):
     assert len(merged.solver["residual"]) == 2
 
 
+def test_dicing_in_processes_gives_the_same_bytes(tmp_path):
+    files = [f"samples/threeroom/threeroom.{e}" for e in ("poly", "sc", "circuit")]
+    opts = ["--patch-size", "20in", "--max-rays", "2e4", "--quiet"]
+    out = [str(tmp_path / f"{j}.1.patch") for j in (1, 3)]
+    assert stage.main(files + opts + ["--jobs", "1", "-o", out[0]]) == 0
+    assert stage.main(files + opts + ["--jobs", "3", "-o", out[1]]) == 0
+    assert open(out[0], "rb").read() == open(out[1], "rb").read()
+    assert stage.main(files + ["--jobs", "0"]) == 2
+
+
 def test_stage_rejects_bad_input(tmp_path, capsys):
     files = _write_model(tmp_path)
     (tmp_path / "m.sc").write_bytes(sc.dumps(sc.ScFile("m", [])))

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from walklib.geometry import polygon_area
-from walklib.resample import SurfacePatches, resample, resample_coplanar
+from walklib.resample import SurfacePatches, resample, resample_coplanar, resample_many
 
 
 def grid(x0: float, width: float, height: float, nx: int, ny: int):
@@ -84,6 +84,20 @@ def test_random_triangle_fans_give_convex_combinations():
         assert np.all(colours[0] >= values.min(axis=0) - 1e-9)
         assert np.all(colours[0] <= values.max(axis=0) + 1e-9)
         assert np.allclose(colours[0], np.einsum("p,pkc->kc", areas, values) / areas.sum())
+
+
+def test_many_polygons_at_once_equal_one_at_a_time():
+    rng = np.random.default_rng(5)
+    polygons = [grid(float(i), 1.0 + i, 2.0, 1 + i % 3, 2 + i % 2) for i in range(7)]
+    # Triangles too: split the last grid's quads
+    v, quads, _ = polygons[-1]
+    tris = [t for q in quads for t in ([q[0], q[1], q[2]], [q[0], q[2], q[3]])]
+    polygons[-1] = (v, tris, np.array([polygon_area(v[t]) for t in tris]))
+    values = [rng.uniform(0, 50, (len(p), 5, 3)) for _, p, _ in polygons]
+    many = resample_many([len(v) for v, _, _ in polygons], [p for _, p, _ in polygons],
+                         np.concatenate(values), np.concatenate([a for _, _, a in polygons]))
+    for (v, p, a), val, got in zip(polygons, values, many):
+        assert np.allclose(got, resample(v, p, val, a), rtol=1e-12, atol=0)
 
 
 def side(surface, x0, nx, values_of, normal=(0.0, 0.0, 1.0)):

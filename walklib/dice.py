@@ -40,12 +40,17 @@ MIN_PIECE = 1e-9
 
 def plane_frame(vertices: np.ndarray, normal: np.ndarray) -> PlaneFrame:
     """The dicing frame of a polygon: origin at its first vertex, u along its longest edge."""
-    edges = np.roll(vertices, -1, axis=0) - vertices
+    v = np.asarray(vertices, dtype=np.float64)
+    edges = np.empty_like(v)
+    edges[:-1] = v[1:] - v[:-1]
+    edges[-1] = v[0] - v[-1]
     n = np.asarray(normal, dtype=np.float64)
-    e = edges[int(np.argmax(np.linalg.norm(edges, axis=1)))]
+    e = edges[int(np.argmax(np.einsum("ij,ij->i", edges, edges)))]
     e = e - (e @ n) * n
-    u = e / np.linalg.norm(e)
-    return PlaneFrame(vertices[0].copy(), u, np.cross(n, u), n)
+    u = e / math.sqrt(e @ e)
+    w = np.array([n[1] * u[2] - n[2] * u[1], n[2] * u[0] - n[0] * u[2],
+                  n[0] * u[1] - n[1] * u[0]])
+    return PlaneFrame(v[0].copy(), u, w, n)
 
 
 @dataclass
@@ -74,16 +79,22 @@ def dice_polygon(vertices: np.ndarray, normal: np.ndarray, size: float,
     extent = float(max(hi - lo))
     counts = np.maximum(1, np.ceil((hi - lo) / size - 1e-9).astype(int))
     step = (hi - lo) / counts
-    region = orient(Polygon(q), 1.0)
-    if not region.is_valid:
-        region = shapely.make_valid(region)
-    p_cuts = np.asarray(cuts or [], dtype=np.float64).reshape(-1, 3)
+    p_cuts = np.asarray(cuts if cuts is not None and len(cuts) else [],
+                        dtype=np.float64).reshape(-1, 3)
     cuts_2d = frame.to_2d(p_cuts).reshape(-1, 2, 2)
-    cuts_2d = _bounding_cuts(_inner_cuts(region, cuts_2d, extent), size, extent)
+    box = len(q) == 4 and _is_box(q, lo, hi, extent)
+    region = None
+    if box:
+        # A rectangle's inside is a box: the inner cuts without a polygon
+        cuts_2d = _inner_cuts_box(lo, hi, cuts_2d, extent)
+    else:
+        region = _region(q)
+        cuts_2d = _inner_cuts(region, cuts_2d, extent)
+    cuts_2d = _bounding_cuts(cuts_2d, size, extent)
     # Rectangles without contact lines: the grid itself
-    if not len(cuts_2d) and len(q) == 4 and _is_box(q, lo, hi, extent):
+    if not len(cuts_2d) and box:
         return _grid(frame, lo, step, counts)
-    pieces = _split(region, cuts_2d, extent)
+    pieces = _split(_region(q) if region is None else region, cuts_2d, extent)
     points: dict[tuple, int] = {}
     coords: list[np.ndarray] = []
     patches: list[list[int]] = []
@@ -115,14 +126,34 @@ def _is_box(q: np.ndarray, lo: np.ndarray, hi: np.ndarray, extent: float) -> boo
 def _grid(frame: PlaneFrame, lo: np.ndarray, step: np.ndarray, counts: np.ndarray) -> Diced:
     """A rectangle as (nu x nv) quadrilaterals on (nu + 1)(nv + 1) shared vertices."""
     nu, nv = int(counts[0]), int(counts[1])
-    x = lo[0] + step[0] * np.arange(nu + 1)
-    y = lo[1] + step[1] * np.arange(nv + 1)
-    gx, gy = np.meshgrid(x, y, indexing="ij")
-    q = np.stack([gx.ravel(), gy.ravel()], axis=1)
-    i, j = np.meshgrid(np.arange(nu), np.arange(nv), indexing="ij")
-    a = (i * (nv + 1) + j).ravel()
-    quads = np.stack([a, a + nv + 1, a + nv + 2, a + 1], axis=1)
+    q = np.empty(((nu + 1) * (nv + 1), 2))
+    q[:, 0] = np.repeat(lo[0] + step[0] * np.arange(nu + 1), nv + 1)
+    q[:, 1] = np.tile(lo[1] + step[1] * np.arange(nv + 1), nu + 1)
+    a = (np.arange(nu)[:, None] * (nv + 1) + np.arange(nv)[None, :]).ravel()
+    quads = np.empty((len(a), 4), dtype=np.int64)
+    quads[:, 0] = a
+    quads[:, 1] = a + nv + 1
+    quads[:, 2] = a + nv + 2
+    quads[:, 3] = a + 1
     return Diced(frame.to_3d(q), quads.tolist())
+
+
+def _region(q: np.ndarray):
+    """A polygon's (n, 2) ring as a valid, counter-clockwise shapely region."""
+    region = orient(Polygon(q), 1.0)
+    return region if region.is_valid else shapely.make_valid(region)
+
+
+def _inner_cuts_box(lo: np.ndarray, hi: np.ndarray, cuts_2d: np.ndarray,
+                    extent: float) -> np.ndarray:
+    """_inner_cuts for the box lo..hi: its inside shrunk by the same margin is a box."""
+    if not len(cuts_2d):
+        return cuts_2d
+    margin = 10 * PLANE_TOL * extent
+    t = np.linspace(0.1, 0.9, 5)[None, :, None]
+    q_along = cuts_2d[:, :1] + t * (cuts_2d[:, 1:] - cuts_2d[:, :1])       # (m, 5, 2)
+    inside = np.all((q_along > lo + margin) & (q_along < hi - margin), axis=2).any(axis=1)
+    return cuts_2d[inside]
 
 
 def _inner_cuts(region, cuts_2d: np.ndarray, extent: float) -> np.ndarray:
@@ -239,15 +270,7 @@ def contact_segments(vertices: list[np.ndarray], normals: list[np.ndarray]) -> l
     extent = np.max(hi - lo, axis=1)
     # Find the pairs whose boxes overlap, sweeping along x
     order = np.argsort(lo[:, 0], kind="stable")
-    pairs = []
-    for k, p in enumerate(order):
-        tol = PLANE_TOL * extent[p]
-        end = np.searchsorted(lo[order, 0], hi[p, 0] + tol, side="right")
-        q = order[k + 1:end]
-        q = q[np.all((lo[q] <= hi[p] + tol) & (hi[q] >= lo[p] - tol), axis=1)]
-        pairs.append(np.stack([np.full(len(q), p), q], axis=1))
-        pairs.append(np.stack([q, np.full(len(q), p)], axis=1))
-    pairs = np.concatenate(pairs).astype(np.int64)
+    pairs = _overlapping_pairs(lo, hi, PLANE_TOL * extent, order)
     # Cut every plane by the polygons meeting it
     flat = np.concatenate(vertices).astype(np.float64)
     start = np.concatenate([[0], np.cumsum([len(v) for v in vertices])]).astype(np.int64)
@@ -256,6 +279,36 @@ def contact_segments(vertices: list[np.ndarray], normals: list[np.ndarray]) -> l
     for (p, _), s in zip(pairs[found], seg[found]):
         cuts[p].append(s)
     return cuts
+
+
+@numba.njit(cache=True)
+def _overlapping_pairs(lo, hi, tol, order):
+    """(m, 2) int: both orders (p, q) and (q, p) of every pair of boxes that overlap.
+
+    A sweep along x over the boxes sorted by lo[:, 0] (`order`); box p is
+    grown by tol[p] on every side.
+    """
+    n = len(order)
+    x0 = lo[order, 0]
+    out = np.empty((max(16, 4 * n), 2), dtype=np.int64)
+    m = 0
+    for k in range(n):
+        p = order[k]
+        t = tol[p]
+        end = np.searchsorted(x0, hi[p, 0] + t, side="right")
+        for a in range(k + 1, end):
+            q = order[a]
+            if (lo[q, 0] <= hi[p, 0] + t and lo[q, 1] <= hi[p, 1] + t
+                    and lo[q, 2] <= hi[p, 2] + t and hi[q, 0] >= lo[p, 0] - t
+                    and hi[q, 1] >= lo[p, 1] - t and hi[q, 2] >= lo[p, 2] - t):
+                if m + 2 > len(out):
+                    grown = np.empty((2 * len(out), 2), dtype=np.int64)
+                    grown[:m] = out[:m]
+                    out = grown
+                out[m, 0], out[m, 1] = p, q
+                out[m + 1, 0], out[m + 1, 1] = q, p
+                m += 2
+    return out[:m]
 
 
 @numba.njit(cache=True)

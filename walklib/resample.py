@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 
@@ -52,6 +53,52 @@ def resample(vertices: np.ndarray, patches: list[list[int]], patch_values: np.nd
                    sharing each vertex; 0 at a vertex that no patch uses
     """
     return _divide(*_weighted_sums(len(vertices), patches, patch_values, patch_areas))
+
+
+def resample_many(vertex_counts: list[int], patches: list[list[list[int]]],
+                  patch_values: np.ndarray, patch_areas: np.ndarray) -> list[np.ndarray]:
+    """`resample` for many polygons at once: one (v_i, ...) array per polygon.
+
+    vertex_counts : v_i, the number of vertices of each polygon
+    patches       : per polygon, its patches' vertex lists (indices into its vertices)
+    patch_values  : (P, ...) float, the patches of all polygons in order
+    patch_areas   : (P,) float
+    """
+    patch_values = np.asarray(patch_values, dtype=np.float64)
+    tail = patch_values.shape[1:]
+    vstart = np.concatenate([[0], np.cumsum(vertex_counts)]).astype(np.int64)
+    sizes = [len(p) for ps in patches for p in ps]
+    corner_vertex = np.fromiter((i for ps in patches for p in ps for i in p), dtype=np.int64,
+                                count=int(sum(sizes)))
+    corner_patch = np.repeat(np.arange(len(sizes)), sizes)
+    owner = np.repeat(np.arange(len(patches)), [len(ps) for ps in patches])
+    corner_vertex += vstart[owner][corner_patch]
+    colours = _sum_and_divide(int(vstart[-1]), corner_vertex, corner_patch,
+                              patch_values.reshape(len(patch_values), -1),
+                              np.asarray(patch_areas, dtype=np.float64))
+    colours = colours.reshape((-1,) + tail)
+    return [colours[vstart[i]:vstart[i + 1]] for i in range(len(patches))]
+
+
+@numba.njit(cache=True)
+def _sum_and_divide(n_vertices, corner_vertex, corner_patch, values, areas):
+    """(v, m) float: per vertex the area-weighted mean of the (P, m) values of its patches."""
+    out = np.zeros((n_vertices, values.shape[1]))
+    weight = np.zeros(n_vertices)
+    for c in range(len(corner_vertex)):
+        v, p = corner_vertex[c], corner_patch[c]
+        a = areas[p]
+        weight[v] += a
+        for j in range(values.shape[1]):
+            out[v, j] += a * values[p, j]
+    for v in range(n_vertices):
+        if weight[v] > 0:
+            for j in range(values.shape[1]):
+                out[v, j] /= weight[v]
+        else:
+            for j in range(values.shape[1]):
+                out[v, j] = 0.0
+    return out
 
 
 @dataclass

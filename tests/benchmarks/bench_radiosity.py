@@ -188,7 +188,7 @@ def hall_target(args) -> None:
     stem = args.hall
     out_file = os.path.join(args.out, "hall.1.patch")
     cmd = [os.path.join(ROOT, ".venv", "bin", "radiosity"), stem + ".poly", stem + ".sc",
-           stem + ".circuit", "-o", out_file]
+           stem + ".circuit", "--jobs", str(os.cpu_count() or 1), "-o", out_file]
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stderr=subprocess.PIPE)
     summary = proc.stderr.read().decode()
@@ -207,7 +207,8 @@ def hall_target(args) -> None:
     raw = embree_throughput(model, max(cast, 1 << 20), args.seed, "surface")
     raw_box = embree_throughput(model, 1 << 22, args.seed, "box")
     ours = cast / wall
-    rows = [["polygons", len(pfile.polygons)],
+    rows = [["cores (radiosity --jobs)", os.cpu_count() or 1],
+            ["polygons", len(pfile.polygons)],
             ["patches", sum(len(p.patches) for p in pfile.polygons)],
             ["circuits", len(pfile.circuits)],
             ["max residual", float(max(solver.get("residual", [float("nan")])))],
