@@ -39,7 +39,7 @@ PARTITION_FLAGS ?=
 # is one open room: at 0.5 its pew rows cut it into 424 cells and the
 # conservative search takes minutes for no smaller PVS.
 PARTITION_FLAGS.office := --threshold 0.5
-partition_flags = $(PARTITION_FLAGS) $(PARTITION_FLAGS.$(notdir $(1)))
+partition_flags = $(PARTITION_FLAGS) $(if $(filter undefined,$(origin PARTITION_FLAGS.$(notdir $(1)))),,$(PARTITION_FLAGS.$(notdir $(1))))
 OPENINGS_FLAGS ?=
 DEDUPE_FLAGS ?=
 RETESS_FLAGS ?=
@@ -154,11 +154,13 @@ samples/%.dxf samples/%.path samples/%.lum samples/%.scmap: $$(dir samples/$$*)g
 	ffmpeg -y -loglevel error -framerate $(FPS) -pattern_type glob -i '$*.frames/frame.*.png' \
 	  -vf 'pad=ceil(iw/2)*2:ceil(ih/2)*2' -c:v libx264 -pix_fmt yuv420p $@
 
+## MODEL.walk: everything one model's walkthrough needs from MODEL.dxf (repair, visibility, radiosity, display, frames, map view)
 # Everything one model's walkthrough needs from its DXF: the repaired model,
 # visibility, radiosity, display, frames along its path and the map view.
 %.walk: %.repaired.poly %.cell %.1.patch %.0.patch %.display $$(if $$(wildcard $$*.path),$$*.frames/.done) | $(STAMP)
 	@touch $@
 
+## MODEL.report/report.md: what accuracy costs in time for one model (REPORT_FLAGS=--quick for a smoke run)
 # What accuracy costs in time, for one model (REPORT_FLAGS=--quick for a smoke run).
 %.report/report.md: %.poly %.sc %.circuit %.template $$(wildcard $$*.path) tests/benchmarks/report.py | $(STAMP)
 	$(BIN)/python tests/benchmarks/report.py $* --out $*.report \
@@ -207,6 +209,10 @@ build/synthetic/synthetic.dxf: samples/synthetic/generate.py samples/dxfkit.py |
 .PHONY: reports
 reports: $(foreach s,$(SAMPLES),samples/$(s)/$(s).report/report.md)
 
+## reports-all: the reports of every sample and of the shared 3D models (build/models/NAME/NAME.report/)
+.PHONY: reports-all
+reports-all: reports $(foreach m,$(MODELS_3D),build/models/$(m)/$(m).report/report.md)
+
 ## table1: the paper's Table 1 (cells, PVS sizes, speedups, time, memory) for every sample, each method
 .PHONY: table1
 table1: $(STAMP) $(foreach s,$(SAMPLES),samples/$(s)/$(s).poly samples/$(s)/$(s).sc)
@@ -251,6 +257,16 @@ bench-repair: $(STAMP) $(foreach s,$(SAMPLES),samples/$(s)/$(s).poly)
 	$(BIN)/python tests/benchmarks/bench_repair.py --out build/bench \
 	  $(foreach s,$(SAMPLES),samples/$(s)/$(s).poly) $(wildcard $(MODELS_DIR)/*/*.dxf)
 
+# A shared model's DXF, linked into build/models/NAME/ so that the chain's
+# outputs land beside it: make build/models/NAME/NAME.walk (or .report/report.md)
+build/models/%.dxf: $$(firstword $$(wildcard $(MODELS_DIR)/$$(notdir $$*)/*.dxf))
+	@test -n "$<" || { echo "make: no DXF in $(MODELS_DIR)/$(notdir $*)/" >&2; exit 1; }
+	@mkdir -p $(dir $@)
+	ln -sf $(abspath $<) $@
+
+# The shared models with 3D geometry (the 2D plans have no walls to see or light)
+MODELS_3D := $(filter $(notdir $(wildcard $(MODELS_DIR)/*)),doe-medium-office frads-open-office)
+
 ## models: import every model under $(MODELS_DIR) and summarise it
 .PHONY: models
 models: $(STAMP)
@@ -267,4 +283,4 @@ clean:
 	rm -rf build samples/*/*.frames samples/*/*.report
 	rm -f $(wildcard $(foreach e,$(GENERATED),samples/*/*.$(e)))
 
-.PRECIOUS: %.poly %.sc %.circuit %.template %.partition %.cell %.s.cell %.0.patch %.1.patch %.display samples/%.dxf samples/%.path samples/%.lum samples/%.scmap
+.PRECIOUS: build/models/%.dxf %.repaired.poly %.poly %.sc %.circuit %.template %.partition %.cell %.s.cell %.0.patch %.1.patch %.display samples/%.dxf samples/%.path samples/%.lum samples/%.scmap

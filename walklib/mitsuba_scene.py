@@ -227,7 +227,7 @@ class ReferenceScene:
             it.n = mi.Normal3f(*normal)
             it.t = 0.0
             frame = mi.Frame3f(it.n)
-            sampler.seed(seed * 1_000_003 + i)
+            sampler.seed((seed * 1_000_003 + i) % (1 << 32))
             samples = np.zeros((spp, 3))
             for s in range(spp):
                 # Direct: one next-event sample of all the circuit's emitters

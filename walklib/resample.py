@@ -76,7 +76,7 @@ def resample_many(vertex_counts: list[int], patches: list[list[list[int]]],
     colours = _sum_and_divide(int(vstart[-1]), corner_vertex, corner_patch,
                               patch_values.reshape(len(patch_values), -1),
                               np.asarray(patch_areas, dtype=np.float64))
-    colours = colours.reshape((-1,) + tail)
+    colours = colours.reshape((int(vstart[-1]),) + tail)
     return [colours[vstart[i]:vstart[i + 1]] for i in range(len(patches))]
 
 

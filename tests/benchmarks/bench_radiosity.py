@@ -54,6 +54,56 @@ def solve(model, patch_size: str, **options):
     return pfile, sol, time.perf_counter() - t0
 
 
+def reference(model, sites, cid: int, spp: int, seed: int, msgs):
+    """Mitsuba's radiosity at the sites as two independent halves of spp/2 samples each.
+
+    Returns (records of the first half, the mean of the halves (m, 3) float,
+    its noise variance, wall seconds). The noise variance of the mean,
+    mean over values of (A - B)^2 / 4, is measured from the halves
+    themselves, so it holds even where the per-sample standard error
+    misleads (heavy-tailed paths near small bright fixtures).
+    """
+    pf, scf, cf = model
+    t0 = time.perf_counter()
+    halves = [refrender.measure(pf, scf, cf, sites, [cid], max(2, spp // 2), seed + 7919 * k,
+                                -1, "scalar_rgb", msgs)[0] for k in (0, 1)]
+    wall = time.perf_counter() - t0
+    a, b = (np.array([r["radiosity"] for r in h]) for h in halves)
+    return halves[0], 0.5 * (a + b), float(np.mean((a - b) ** 2)) / 4.0, wall
+
+
+def lit_sites(pfile: patch.PatchFile, model, count: int, seed: int) -> tuple[list, int]:
+    """Sites at `count` patch sides drawn at random among those pfile lights (0: all).
+
+    A circuit lights part of a building; sites in the dark parts would make
+    every relative error a ratio to almost nothing. The patch sides that the
+    solution lights are the places whose light both renderers must get right.
+    Returns (sites, the number of lit patch sides).
+    """
+    pf, scf, _ = model
+    every = refrender.patch_sites(pfile, pf, scf, 0, seed)
+    records = {pp.polygon: pp for pp in pfile.polygons}
+    lit = [s for s in every
+           if np.max(records[s.polygon].radiosity[s.side][s.patch], initial=0.0) > 0]
+    if 0 < count < len(lit):
+        chosen = np.random.default_rng(seed).choice(len(lit), count, replace=False)
+        return [lit[i] for i in sorted(chosen)], len(lit)
+    return lit, len(lit)
+
+
+def own_error(values: np.ndarray, ref: np.ndarray, ref_variance: float) -> tuple[float, float]:
+    """(error, raw difference) of (m, 3) values against a noisy (m, 3) reference.
+
+    raw = sqrt(mean (values - ref)^2) / mean ref over every channel of every
+    site; the error is the same with the reference's own noise variance taken
+    out (in expectation mean (v - ref)^2 = error^2 + noise^2 for independent
+    noise), and 0 where the difference is within that noise.
+    """
+    mean = float(np.mean(ref))
+    d2 = float(np.mean((np.asarray(values) - ref) ** 2))
+    return float(np.sqrt(max(d2 - ref_variance, 0.0))) / mean, float(np.sqrt(d2)) / mean
+
+
 def markdown(title: str, head: list[str], rows: list[list]) -> str:
     out = [f"# {title}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
@@ -113,27 +163,32 @@ def error_against_time(model, args, plt) -> None:
     for size in args.patch_sizes:
         runs = [(budget, *solve(model, size, rays=budget, seed=args.seed,
                                 chosen=[cf.circuits[cid]])) for budget in args.rays]
-        sites = refrender.patch_sites(runs[0][1], pf, scf, args.patches, args.seed)
-        t0 = time.perf_counter()
-        records, _ = refrender.measure(pf, scf, cf, sites, [cid], args.spp, args.seed, -1,
-                                       "scalar_rgb", msgs)
-        ref_wall = time.perf_counter() - t0
-        reference = np.array([r["radiosity"] for r in records])
-        stderr = np.array([r["radiosity_stderr"] for r in records])
+        sites, _ = lit_sites(runs[-1][1], model, 2 * args.patches, args.seed)
+        records, ref, ref_var, ref_wall = reference(model, sites, cid, args.spp, args.seed, msgs)
+        noise = float(np.sqrt(ref_var)) / float(np.mean(ref))
+        bright = ref >= refrender.BRIGHT_FLOOR * float(np.mean(ref))
         points = []
         for budget, pfile, sol, wall in runs:
             refrender.attach_ours(records, pfile, cf)
-            e = refrender.errors(np.array([r["ours"] for r in records]), reference, stderr)
-            rows.append([size, f"{budget:g}", int(sol.rays), wall, e["rms"], e["max"],
-                         e["noise"], ref_wall])
-            points.append((wall, e["rms"]))
+            ours = np.array([r["ours"] for r in records])
+            err, raw = own_error(ours, ref, ref_var)
+            worst = float(np.max(np.abs(ours - ref)[bright] / ref[bright])) if bright.any() \
+                else float("nan")
+            rows.append([size, f"{budget:g}", int(sol.rays), wall, err, raw, worst, noise,
+                         ref_wall])
+            points.append((wall, max(err, 1e-4)))
         ax.loglog(*zip(*points), "o-", label=f"patch {size}")
     text = markdown(f"Error against Mitsuba ({os.path.basename(args.model)}, circuit {name}, "
-                    f"{args.patches} patches, {args.spp} spp)",
+                    f"{len(sites)} lit patch sides, {args.spp} spp)",
                     ["patch size", "rays/circuit", "rays cast", "wall s", "rms rel error",
-                     "max rel error", "reference noise", "reference s"], rows)
-    text += ("\nrms rel error = sqrt(mean (ours - ref)^2) / mean ref over every channel of "
-             "every sampled patch side; an error near the reference noise is noise-limited.\n")
+                     "raw rms difference", "max rel difference", "reference noise",
+                     "reference s"], rows)
+    text += ("\nSites: patch-side centres drawn at random among the sides that the densest "
+             "solution lights. raw rms difference = sqrt(mean (ours - ref)^2) / mean ref over "
+             "every channel of every site; rms rel error is the same with the reference's "
+             "noise variance taken out, measured from two independent halves of its samples "
+             "(0: within the noise). max rel difference is over the values with ref >= 0.1 "
+             "mean ref, noise included.\n")
     ax.set_xlabel("radiosity wall time (s)")
     ax.set_ylabel("rms relative error vs Mitsuba")
     ax.legend()

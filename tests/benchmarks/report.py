@@ -74,13 +74,14 @@ FULL = SimpleNamespace(budgets=[1024, 4096, 16384, 65536], points=32, size=32,
                        patch_sizes=["60in", "30in"], patches=48, spp=512,
                        chain_rays="2e5", chain_residual="0.01", chain_patch="30in",
                        hard_rays=5e4, hard_residual=0.02, aa=[1, 2, 4, 8, 16], aa_ref=64,
-                       peer_spp=[16, 64, 256], peer_ref_spp=2048, frames_every=5)
+                       peer_spp=[16, 64, 256, 1024], peer_ref_spp=4096, peer_patches=100,
+                       frames_every=5)
 QUICK = SimpleNamespace(budgets=[64, 256, 1024], points=6, size=12,
                         check_fps=0.5, table_samples=1024, shots=[30, 100, 300], rays=[1e4, 4e4],
                         patch_sizes=["60in"], patches=12, spp=32,
                         chain_rays="2e4", chain_residual="0.05", chain_patch="60in",
                         hard_rays=1e4, hard_residual=0.05, aa=[1, 2, 4], aa_ref=16,
-                        peer_spp=[4, 16], peer_ref_spp=64, frames_every=40)
+                        peer_spp=[4, 16], peer_ref_spp=64, peer_patches=6, frames_every=40)
 
 
 def say(message: str) -> None:
@@ -200,92 +201,95 @@ def radiosity_section(ch: Chain, out: str, seed: int) -> str:
     return text
 
 
-def site_error(values: np.ndarray, reference: np.ndarray) -> float:
-    """Median over the lit sites of |values - reference| / reference (RGB averaged).
-
-    values, reference : (m, 3) float per site. A lit site has at least a tenth of
-    the mean reference; the median keeps a few sites beside the lamps from
-    deciding the figure.
-    """
-    v, r = np.asarray(values, float).mean(axis=1), np.asarray(reference, float).mean(axis=1)
-    lit = r >= 0.1 * r.mean()
-    return float(np.median(np.abs(v[lit] - r[lit]) / r[lit])) if lit.any() else float("nan")
-
-
 def peer_at_equal_error(stem: str, b: SimpleNamespace, seed: int, out: str) -> str:
     """Our radiosity against Mitsuba 3 at equal error, on the same patch-centre sites.
 
-    Errors are site_error's median relative figures. Mitsuba's error at n
-    samples per point is its own standard error, e(n) = c / sqrt(n), c fitted
-    from its runs at b.peer_spp; ours is the difference from Mitsuba's dense
-    reference less that reference's own standard error (in quadrature). The
-    n that matches our error, and its time (linear in n), follow. Mitsuba's
-    time is for the sampled sites; the whole-model figure scales it to every
-    patch side that radiosity solves.
+    Every error is an RMS relative error over every channel of every site,
+    against one dense Mitsuba reference with that reference's own noise
+    variance taken out (bench_radiosity.own_error; the variance is measured
+    from two independent halves of its samples). Mitsuba's runs at b.peer_spp
+    are scored the same way and fitted as e(n) = c / sqrt(n), which gives the
+    samples, and the time (linear in n), at which it matches each of our
+    errors. Mitsuba's time is for the sampled sites; the whole-model figure
+    scales it to every patch side that the circuit lights.
     """
     model = bench_radiosity.load(stem)
     pf, scf, cf = model
     msgs = cli.Messages("report", quiet=True)
     cid = next(c.id for c in cf.circuits if cf.emitters_of(c.id))
-    pfile, sol, _ = bench_radiosity.solve(model, b.patch_sizes[0], rays=b.rays[0], seed=seed,
+    size = b.chain_patch
+    pfile, sol, _ = bench_radiosity.solve(model, size, rays=b.rays[-1], seed=seed + 1,
                                           chosen=[cf.circuits[cid]])
-    sites = refrender.patch_sites(pfile, pf, scf, b.patches, seed)
-    sides = len(refrender.patch_sites(pfile, pf, scf, 0, seed))
+    sites, sides = bench_radiosity.lit_sites(pfile, model, 2 * b.peer_patches, seed)
     scale = sides / len(sites)
-    reference, _ = refrender.measure(pf, scf, cf, sites, [cid], b.peer_ref_spp, seed + 7, -1,
-                                     "scalar_rgb", msgs)
-    ref = np.array([r["radiosity"] for r in reference])
-    ref_noise = np.array([r["radiosity_stderr"] for r in reference])
+    records, ref, ref_var, ref_wall = bench_radiosity.reference(model, sites, cid,
+                                                                b.peer_ref_spp, seed, msgs)
+    ref_noise = float(np.sqrt(ref_var)) / float(np.mean(ref))
     rows, mitsuba = [], []
     for spp in b.peer_spp:
         t0 = time.perf_counter()
-        recs, _ = refrender.measure(pf, scf, cf, sites, [cid], spp, seed, -1, "scalar_rgb", msgs)
+        recs, _ = refrender.measure(pf, scf, cf, sites, [cid], spp, seed + 104729 + spp, -1,
+                                    "scalar_rgb", msgs)
         wall = time.perf_counter() - t0
-        noise = site_error(ref + np.array([r["radiosity_stderr"] for r in recs]), ref)
-        raw = site_error(np.array([r["radiosity"] for r in recs]), ref)
-        mitsuba.append((spp, wall, noise))
-        rows.append(["Mitsuba 3 (scalar_rgb)", f"{spp} spp", wall, wall * scale, noise, raw])
+        err, raw = bench_radiosity.own_error(np.array([r["radiosity"] for r in recs]), ref,
+                                             ref_var)
+        claimed = float(np.sqrt(np.mean(np.array([r["radiosity_stderr"] for r in recs]) ** 2))
+                        / np.mean(ref))
+        mitsuba.append((spp, wall, err))
+        rows.append(["Mitsuba 3 (scalar_rgb)", f"{spp} spp", wall, wall * scale, err, raw,
+                     claimed])
     ours = []
     for budget in b.rays:
-        pfile, sol, wall = bench_radiosity.solve(model, b.patch_sizes[0], rays=budget,
+        pfile, sol, wall = bench_radiosity.solve(model, size, rays=budget,
                                                  seed=seed, chosen=[cf.circuits[cid]])
-        refrender.attach_ours(reference, pfile, cf)
-        raw = site_error(np.array([r["ours"] for r in reference]), ref)
-        own = float(np.sqrt(max(raw ** 2 - site_error(ref + ref_noise, ref) ** 2, 0.0)))
-        ours.append((budget, wall, own))
-        rows.append(["radiosity (ours)", f"{budget:g} rays", wall, wall, own, raw])
-    # Mitsuba's samples and time for our error: e = c / sqrt(n), time linear in n
-    c = float(np.mean([m[2] * np.sqrt(m[0]) for m in mitsuba]))
-    per_spp, setup = (float(x) for x in np.polyfit([m[0] for m in mitsuba],
-                                                   [m[1] for m in mitsuba], 1))
+        refrender.attach_ours(records, pfile, cf)
+        err, raw = bench_radiosity.own_error(np.array([r["ours"] for r in records]), ref,
+                                             ref_var)
+        ours.append((budget, wall, err))
+        rows.append(["radiosity (ours)", f"{budget:g} rays", wall, wall, err, raw, "-"])
+    # Mitsuba's samples and time for our error: e = c / sqrt(n), c from the runs at the
+    # two largest n (heavy-tailed paths reach the 1/sqrt(n) regime only at many
+    # samples), fitted in log space; time a + b n
+    n = np.array([m[0] for m in mitsuba], float)
+    tail = [m for m in sorted(mitsuba)[-2:] if m[2] > 0]
+    c = float(np.exp(np.mean([np.log(m[2]) + 0.5 * np.log(m[0]) for m in tail]))) \
+        if tail else 0.0
+    per_spp, setup = (float(x) for x in np.polyfit(n, [m[1] for m in mitsuba], 1))
     per_spp = max(per_spp, 1e-12)
     equal = []
     for budget, wall, err in ours:
-        n = (c / err) ** 2 if err > 0 else float("inf")
-        sites_s = max(setup, 0.0) + n * per_spp
-        equal.append([f"{budget:g}", err, wall, n, sites_s, n * per_spp * scale,
-                      n * per_spp * scale / wall])
+        need = (c / err) ** 2 if err > 0 else float("inf")
+        sites_s = max(setup, 0.0) + need * per_spp
+        equal.append([f"{budget:g}", err, wall, need, sites_s, need * per_spp * scale,
+                      need * per_spp * scale / wall])
     text = (f"Peer: {os.path.basename(stem)}, circuit {cf.circuits[cid].name}, "
-            f"{len(sites)} patch-centre sites of {sides} patch sides, patch size "
-            f"{b.patch_sizes[0]}, reference {b.peer_ref_spp} spp (its noise "
-            f"{site_error(ref + ref_noise, ref):.3g}). Errors are medians over the lit sites "
-            "of the relative error: Mitsuba's is its own standard error; ours is against "
-            "the reference, less the reference's noise.\n\n")
+            f"{len(sites)} patch-centre sites drawn among the {sides} patch sides that the "
+            f"circuit lights (in a pilot solution of {b.rays[-1]:g} rays, another seed), "
+            f"patch size {size}. The reference is Mitsuba at {b.peer_ref_spp} spp "
+            f"({ref_wall:.1f} s; its own noise {ref_noise:.3g}, measured from two independent "
+            "halves). Errors are RMS relative errors over every channel of every site, with "
+            "the reference's noise variance taken out; 'raw' keeps it in. Mitsuba's "
+            "'claimed' figure is the noise its per-sample standard error predicts, "
+            "which falls short where rare paths (light reflected beside a small bright "
+            "fixture) carry much of the light.\n\n")
     text += table(["renderer", "setting", "wall s (sites)", "wall s (whole model)",
-                   "error", "raw difference from reference"], rows)
-    text += ("\nAt equal error (Mitsuba's error fitted as e = c/sqrt(spp), "
-             f"c = {c:.3g}; its time a + b spp, b = {per_spp:.3g} s per spp over the sites; "
-             "the whole-model time scales b spp to every patch side):\n\n")
+                   "error", "raw difference from reference", "claimed noise"], rows)
+    text += ("\nAt equal error (Mitsuba's error fitted as e = c/sqrt(spp) to its two runs "
+             f"at the most samples, c = {c:.3g}; its time a + b spp, b = {per_spp:.3g} s per spp over the sites; "
+             "the whole-model time scales b spp to every lit patch side):\n\n")
     text += table(["our rays", "our error", "our wall s", "Mitsuba spp for it",
                    "Mitsuba s (sites)", "Mitsuba s (whole model)", "Mitsuba / ours"], equal)
     fig, ax = plt.subplots(figsize=(6, 4))
-    ax.loglog([m[1] * scale for m in mitsuba], [m[2] for m in mitsuba], "s-",
-              label="Mitsuba 3, scaled to every patch side")
-    ax.loglog([o[1] for o in ours], [max(o[2], 1e-6) for o in ours], "o-",
-              label="radiosity (ours)")
+    ax.loglog([m[1] * scale for m in mitsuba], [max(m[2], 1e-4) for m in mitsuba], "s-",
+              label="Mitsuba 3, scaled to every lit patch side")
+    ax.loglog([m[1] for m in mitsuba], [max(m[2], 1e-4) for m in mitsuba], "s:",
+              label="Mitsuba 3, the sampled sites only")
+    ax.loglog([o[1] for o in ours], [max(o[2], 1e-4) for o in ours], "o-",
+              label="radiosity (ours), every patch")
+    ax.axhline(ref_noise, color="grey", lw=0.8, ls="--", label="reference noise")
     ax.set_xlabel("wall time (s)")
-    ax.set_ylabel("median relative error")
-    ax.legend()
+    ax.set_ylabel("RMS relative error against the reference")
+    ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(os.path.join(out, "peer.png"), dpi=100)
     plt.close(fig)
