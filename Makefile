@@ -39,7 +39,8 @@ PARTITION_FLAGS ?=
 # is one open room: at 0.5 its pew rows cut it into 424 cells and the
 # conservative search takes minutes for no smaller PVS.
 PARTITION_FLAGS.office := --threshold 0.5
-partition_flags = $(PARTITION_FLAGS) $(if $(filter undefined,$(origin PARTITION_FLAGS.$(notdir $(1)))),,$(PARTITION_FLAGS.$(notdir $(1))))
+model_name = $(patsubst %.repaired,%,$(notdir $(1)))
+partition_flags = $(PARTITION_FLAGS) $(if $(filter undefined,$(origin PARTITION_FLAGS.$(call model_name,$(1)))),,$(PARTITION_FLAGS.$(call model_name,$(1))))
 OPENINGS_FLAGS ?=
 DEDUPE_FLAGS ?=
 RETESS_FLAGS ?=
@@ -107,6 +108,19 @@ samples/%.dxf samples/%.path samples/%.lum samples/%.scmap: $$(dir samples/$$*)g
 %.repaired.poly: %.dedupe.poly | $(STAMP)
 	$(BIN)/retess $(RETESS_FLAGS) $< > $@
 
+# The chain on the repaired model: its surfaces, circuits and template read
+# from the DXF against MODEL.repaired.poly (so that area emitters name the
+# repaired polygons), its viewer path MODEL's own. Then MODEL.repaired.cell,
+# .1.patch, .display and .frames follow from the rules below.
+%.repaired.sc: %.dxf %.repaired.poly $$(wildcard $$*.scmap) | $(STAMP)
+	$(BIN)/dxf2sc $(if $(wildcard $*.scmap),--map $*.scmap) $(DXF2SC_FLAGS) $*.dxf $*.repaired.poly > $@
+%.repaired.circuit: %.dxf %.repaired.poly %.repaired.sc $$(wildcard $$*.lum) | $(STAMP)
+	$(BIN)/dxf2circuit $(if $(wildcard $*.lum),--schedule $*.lum) $(DXF2CIRCUIT_FLAGS) $*.dxf $*.repaired.poly $*.repaired.sc > $@
+%.repaired.template: %.dxf %.repaired.poly %.repaired.circuit | $(STAMP)
+	$(BIN)/dxf2template $(DXF2TEMPLATE_FLAGS) --circuit $*.repaired.circuit $*.dxf $*.repaired.poly > $@
+%.repaired.path: %.path
+	cp $< $@
+
 %.partition: %.poly %.sc | $(STAMP)
 	$(BIN)/partition --sc $*.sc $(call partition_flags,$*) $*.poly > $@
 
@@ -155,9 +169,10 @@ samples/%.dxf samples/%.path samples/%.lum samples/%.scmap: $$(dir samples/$$*)g
 	  -vf 'pad=ceil(iw/2)*2:ceil(ih/2)*2' -c:v libx264 -pix_fmt yuv420p $@
 
 ## MODEL.walk: everything one model's walkthrough needs from MODEL.dxf (repair, visibility, radiosity, display, frames, map view)
-# Everything one model's walkthrough needs from its DXF: the repaired model,
-# visibility, radiosity, display, frames along its path and the map view.
-%.walk: %.repaired.poly %.cell %.1.patch %.0.patch %.display $$(if $$(wildcard $$*.path),$$*.frames/.done) | $(STAMP)
+# Everything one model's walkthrough needs from its DXF: the repaired model
+# (MODEL.repaired.*), its visibility, radiosity, display, frames along its
+# path and the map view. Make rebuilds only what a changed input requires.
+%.walk: %.repaired.cell %.repaired.1.patch %.repaired.0.patch %.repaired.display $$(if $$(wildcard $$*.path),$$*.repaired.frames/.done) | $(STAMP)
 	@touch $@
 
 ## MODEL.report/report.md: what accuracy costs in time for one model (REPORT_FLAGS=--quick for a smoke run)
@@ -283,4 +298,4 @@ clean:
 	rm -rf build samples/*/*.frames samples/*/*.report
 	rm -f $(wildcard $(foreach e,$(GENERATED),samples/*/*.$(e)))
 
-.PRECIOUS: build/models/%.dxf %.repaired.poly %.poly %.sc %.circuit %.template %.partition %.cell %.s.cell %.0.patch %.1.patch %.display samples/%.dxf samples/%.path samples/%.lum samples/%.scmap
+.PRECIOUS: build/models/%.dxf %.frames/.done %.repaired.poly %.repaired.sc %.repaired.circuit %.repaired.template %.repaired.path %.poly %.sc %.circuit %.template %.partition %.cell %.s.cell %.0.patch %.1.patch %.display samples/%.dxf samples/%.path samples/%.lum samples/%.scmap

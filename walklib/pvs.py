@@ -583,17 +583,26 @@ def hybrid(vis: Visibility, c: int, budget: int, rng: np.random.Generator,
     if ops and len(missing):
         area = np.array([op.region.area for op in ops])
         share = np.maximum(1, np.round(per_candidate * area / area.sum())).astype(np.int64)
-        for i in missing:
-            if seen[i]:
-                continue
-            target = vis.geo.vertices[i]
-            for op, n in zip(ops, share):
-                n = int(n)
-                origins = portal_points(vis, op, n, rng) - op.outward * vis.geo.tol
-                weights = rng.dirichlet(np.ones(len(target)), n)
-                aim = weights @ target - origins
-                hit = first_hits(vis, origins, aim, 1.0 + 1e-6)
-                aimed += n
-                seen[hit] = True
+        verts = vis.geo.vertices
+        sizes = np.array([len(verts[i]) for i in missing])
+        origins, aims = [], []
+        for op, n in zip(ops, share):
+            n = int(n)
+            # n rays from this portal to each candidate, all cast at once; the
+            # stratified portal points are shuffled among the candidates
+            o = portal_points(vis, op, n * len(missing), rng)
+            o = o[rng.permutation(len(o))] - op.outward * vis.geo.tol
+            target = np.empty_like(o)
+            for k in np.unique(sizes):
+                at = np.flatnonzero(sizes == k)
+                corners = np.stack([verts[missing[j]] for j in at])          # (g, k, 3)
+                weights = rng.dirichlet(np.ones(k), (len(at), n))           # (g, n, k)
+                rows = (at[:, None] * n + np.arange(n)[None, :]).ravel()
+                target[rows] = np.einsum("gnk,gkd->gnd", weights, corners).reshape(-1, 3)
+            origins.append(o)
+            aims.append(target - o)
+        origins, aims = np.concatenate(origins), np.concatenate(aims)
+        seen[first_hits(vis, origins, aims, 1.0 + 1e-6)] = True
+        aimed = len(origins)
     stats.update(cstats, aimed_rays=aimed)
     return np.flatnonzero(seen).astype(np.int64), stats
