@@ -31,6 +31,7 @@ numpy casting, numpy rays, np.bincount bookkeeping) for tests.
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numba
@@ -92,7 +93,9 @@ class PointLight:
 class Solution:
     """radiosity : (2, n, k, 3) float, lm/m^2 per side, patch, circuit;
     unshot : (2, n, k, 3) float, lm, left when the solver stopped;
-    residual : (k,) float, unshot fraction of each circuit's emitted luminance."""
+    residual : (k,) float, unshot fraction of each circuit's emitted luminance;
+    stats["history"] : per round, before it shoots, (shots, rays, max and mean
+    unshot fraction over the circuits, seconds since shooting began)."""
 
     radiosity: np.ndarray
     unshot: np.ndarray
@@ -167,10 +170,15 @@ def solve(patches: Patches, emission: np.ndarray, lights: list[PointLight], *,
         rays += m
     # Shoot the sides with the most unshot power, round after round
     start = _residual(luminance(unshot), scale).max(initial=0.0)
+    history = []
+    t_start = time.perf_counter()
     while True:
         unshot_y = luminance(unshot)
         priority = unshot_y @ scale
         left = _residual(unshot_y, scale)
+        history.append((shots, rays, float(left.max(initial=0.0)),
+                        float(left.mean()) if len(left) else 0.0,
+                        time.perf_counter() - t_start))
         if progress is not None and start > 0:
             progress(_done(left.max(initial=0.0), start, residual))
         if (left.max(initial=0.0) <= residual or priority.max(initial=0.0) <= 0.0
@@ -191,7 +199,8 @@ def solve(patches: Patches, emission: np.ndarray, lights: list[PointLight], *,
     area = np.concatenate([patches.area, patches.area])
     radiosity = (shot + unshot) / np.maximum(area, 1e-300)[:, None, None]
     return Solution(radiosity.reshape(2, n, k, 3), unshot.reshape(2, n, k, 3),
-                    _residual(luminance(unshot), scale), shots, rays, rounds)
+                    _residual(luminance(unshot), scale), shots, rays, rounds,
+                    {"history": history})
 
 
 def _residual(unshot_y: np.ndarray, scale: np.ndarray) -> np.ndarray:

@@ -2,10 +2,10 @@
 
 Three measurements, each a Markdown table and a plot in --out:
 
-1. radiosity_residual: the unshot fraction left after N shots (the solver
-   run in-process with --max-shots N and no residual stop), on a log scale,
-   with a fitted line log r = a + b N: a straight line is the negative
-   exponential that the paper reports.
+1. radiosity_residual: the unshot fraction before every round of one solve
+   to --floor, against shots, on a log scale, with a fitted line
+   log r = a + b N: a straight line is the negative exponential that the
+   paper reports.
 2. radiosity_error: the error of the solution against the Mitsuba reference
    (refrender's estimator, at the centres of --patches patches drawn once
    per patch size) against the solver's wall time, for each ray budget
@@ -73,18 +73,23 @@ def reference(model, sites, cid: int, spp: int, seed: int, msgs):
 
 
 def lit_sites(pfile: patch.PatchFile, model, count: int, seed: int) -> tuple[list, int]:
-    """Sites at `count` patch sides drawn at random among those pfile lights (0: all).
+    """Sites at `count` patch sides drawn at random among those pfile lights (0: all),
+    emitting fronts left out.
 
     A circuit lights part of a building; sites in the dark parts would make
     every relative error a ratio to almost nothing. The patch sides that the
     solution lights are the places whose light both renderers must get right.
     Returns (sites, the number of lit patch sides).
     """
-    pf, scf, _ = model
+    pf, scf, cf = model
     every = refrender.patch_sites(pfile, pf, scf, 0, seed)
     records = {pp.polygon: pp for pp in pfile.polygons}
+    # The fronts of emitters carry their own exitance, which both renderers
+    # give exactly: they would only dilute the errors
+    emitting = {i for c in pfile.circuits for i in refrender.emitted_exitance(pf, cf, c["id"])}
     lit = [s for s in every
-           if np.max(records[s.polygon].radiosity[s.side][s.patch], initial=0.0) > 0]
+           if np.max(records[s.polygon].radiosity[s.side][s.patch], initial=0.0) > 0
+           and not (s.side == "front" and s.polygon in emitting)]
     if 0 < count < len(lit):
         chosen = np.random.default_rng(seed).choice(len(lit), count, replace=False)
         return [lit[i] for i in sorted(chosen)], len(lit)
@@ -121,29 +126,37 @@ def save(out: str, name: str, text: str, fig) -> None:
 
 
 def residual_against_shots(model, args, plt) -> None:
-    """Table and plot 1: unshot fraction after N shots, with a log-linear fit."""
-    rows = []
-    for shots in args.shots:
-        pfile, sol, wall = solve(model, args.patch_sizes[0], residual=1e-9, max_shots=shots,
-                                 rays=args.rays[0], seed=args.seed)
-        rows.append([sol.shots, float(np.max(sol.residual)), float(np.mean(sol.residual)),
-                     int(sol.rays), wall])
-    shots = np.array([r[0] for r in rows], dtype=float)
-    worst = np.array([r[1] for r in rows])
-    good = worst > 0
+    """Table and plot 1: the unshot fraction round by round in one run, with a log-linear fit.
+
+    One solve to args.floor (a residual well below the chain's) records the
+    residual before every round (shoot.Solution.stats["history"]); the table
+    shows the rounds nearest to log-spaced shot counts, the plot every round.
+    """
+    pfile, sol, wall = solve(model, args.patch_sizes[0], residual=args.floor,
+                             rays=args.rays[0], seed=args.seed)
+    hist = np.array(sol.stats["history"] + [(sol.shots, sol.rays, float(np.max(sol.residual)),
+                                             float(np.mean(sol.residual)),
+                                             sol.stats["history"][-1][4])])
+    shots, worst = hist[:, 0], hist[:, 2]
+    marks = np.unique(np.searchsorted(shots, np.geomspace(max(shots[1], 1), shots[-1], 8)))
+    rows = [[int(shots[i]), float(worst[i]), float(hist[i, 3]), int(hist[i, 1]),
+             float(hist[i, 4])] for i in np.minimum(marks, len(hist) - 1)]
+    good = (worst > 0) & (shots > 0)
     slope, intercept = np.polyfit(shots[good], np.log(worst[good]), 1) if good.sum() > 1 \
         else (float("nan"), float("nan"))
     fit = intercept + slope * shots[good]
     ss = np.sum((np.log(worst[good]) - fit) ** 2)
     r2 = 1 - ss / max(np.sum((np.log(worst[good]) - np.log(worst[good]).mean()) ** 2), 1e-300)
     text = markdown(f"Residual unshot energy against shots ({os.path.basename(args.model)}, "
-                    f"patch size {args.patch_sizes[0]}, {args.rays[0]:g} rays per circuit)",
-                    ["shots", "max residual", "mean residual", "rays", "wall s"], rows)
-    text += (f"\nFit log(max residual) = {intercept:.4g} + {slope:.4g} * shots, "
-             f"R^2 = {r2:.4f} (1: a pure negative exponential).\n")
+                    f"patch size {args.patch_sizes[0]}, {args.rays[0]:g} rays per circuit, "
+                    f"one run to {args.floor:g}: {len(hist) - 1} rounds, {wall:.1f} s)",
+                    ["shots", "max residual", "mean residual", "rays", "shooting s"], rows)
+    text += (f"\nFit over every round: log(max residual) = {intercept:.4g} + {slope:.4g} * "
+             f"shots, R^2 = {r2:.4f} (1: a pure negative exponential). The residual is the "
+             "largest over the circuits, all solved in the same rounds.\n")
     fig, ax = plt.subplots(figsize=(6, 4))
-    ax.semilogy(shots, worst, "o-", label="max over circuits")
-    ax.semilogy(shots, [r[2] for r in rows], "s--", label="mean over circuits")
+    ax.semilogy(shots, worst, "-", label="max over circuits")
+    ax.semilogy(shots, hist[:, 3], "--", label="mean over circuits")
     if good.sum() > 1:
         ax.semilogy(shots[good], np.exp(fit), ":", label=f"exp fit (R²={r2:.3f})")
     ax.set_xlabel("shots")
@@ -290,7 +303,8 @@ def main() -> int:
                     help="model stem for the residual and error measurements")
     ap.add_argument("--hall", default=os.path.join(ROOT, "samples/hall/hall"),
                     help="model stem for the timing target ('' to skip)")
-    ap.add_argument("--shots", default="100,300,1000,3000,10000")
+    ap.add_argument("--floor", type=float, default=1e-3,
+                    help="residual of the one run that records residual against shots")
     ap.add_argument("--rays", default="2e4,1e5,5e5", help="ray budgets per circuit")
     ap.add_argument("--patch-sizes", default="60in,30in", dest="patch_sizes")
     ap.add_argument("--patches", type=int, default=48, help="patches sampled for the error")
@@ -299,9 +313,8 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="small settings, for a smoke run")
     args = ap.parse_args()
     if args.quick:
-        args.shots, args.rays, args.patch_sizes = "30,100,300", "1e4,4e4", "60in"
+        args.floor, args.rays, args.patch_sizes = 0.05, "1e4,4e4", "60in"
         args.patches, args.spp = 12, 32
-    args.shots = [int(x) for x in args.shots.split(",")]
     args.rays = [float(x) for x in args.rays.split(",")]
     args.patch_sizes = args.patch_sizes.split(",")
     os.makedirs(args.out, exist_ok=True)

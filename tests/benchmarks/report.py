@@ -70,6 +70,7 @@ SECTIONS = ["Build", "Table 1", "Visibility", "Radiosity", "Display", "Rendering
 # Budgets of the full and the quick run
 FULL = SimpleNamespace(budgets=[1024, 4096, 16384, 65536], points=32, size=32,
                        check_fps=5.0, table_samples=8192, shots=[100, 300, 1000, 3000],
+                       floor=1e-3,
                        rays=[2e4, 1e5, 5e5],
                        patch_sizes=["60in", "30in"], patches=48, spp=512,
                        chain_rays="2e5", chain_residual="0.01", chain_patch="30in",
@@ -77,7 +78,8 @@ FULL = SimpleNamespace(budgets=[1024, 4096, 16384, 65536], points=32, size=32,
                        peer_spp=[16, 64, 256, 1024], peer_ref_spp=4096, peer_patches=100,
                        frames_every=5)
 QUICK = SimpleNamespace(budgets=[64, 256, 1024], points=6, size=12,
-                        check_fps=0.5, table_samples=1024, shots=[30, 100, 300], rays=[1e4, 4e4],
+                        check_fps=0.5, table_samples=1024, shots=[30, 100, 300], floor=0.05,
+                        rays=[1e4, 4e4],
                         patch_sizes=["60in"], patches=12, spp=32,
                         chain_rays="2e4", chain_residual="0.05", chain_patch="60in",
                         hard_rays=1e4, hard_residual=0.05, aa=[1, 2, 4], aa_ref=16,
@@ -188,7 +190,7 @@ def visibility_rows(ch: Chain, model, out: str) -> list[dict]:
 def radiosity_section(ch: Chain, out: str, seed: int) -> str:
     """bench_radiosity's residual-against-shots and error-against-time, on this model."""
     b = ch.budget
-    args = SimpleNamespace(out=out, model=ch.stem, shots=b.shots, rays=b.rays,
+    args = SimpleNamespace(out=out, model=ch.stem, floor=b.floor, rays=b.rays,
                            patch_sizes=b.patch_sizes, patches=b.patches, spp=b.spp, seed=seed)
     model = bench_radiosity.load(ch.stem)
     text = ""
@@ -478,11 +480,41 @@ def rotation(axis: int) -> np.ndarray:
     return R
 
 
-def outcome(model, b, seed: int) -> dict:
-    """What the hard cases compare: PVS sizes (sorted), per-polygon luminance, residual."""
+def moved_partition(part: partition.Partition, R: np.ndarray,
+                    offset: np.ndarray) -> partition.Partition:
+    """The partition's boxes and planes under p -> R p + offset (R a signed permutation).
+
+    Boxes are re-sorted into min and max corners; a plane on axis a moves to
+    the axis R maps it to. (Where R flips an axis the children's below and
+    above trade places; only the leaf boxes, which is all `cells` reads,
+    are used here.)
+    """
+    R = np.asarray(R, float)
+
+    def box(b: np.ndarray) -> np.ndarray:
+        corners = b @ R.T + offset
+        return np.stack([corners.min(axis=0), corners.max(axis=0)])
+
+    nodes = []
+    for n in part.nodes:
+        split = n.split
+        if split is not None:
+            a = int(np.flatnonzero(R[:, split.axis])[0])
+            split = dataclasses.replace(split, axis=a,
+                                        offset=float(R[a, split.axis] * split.offset + offset[a]))
+        nodes.append(dataclasses.replace(n, box=box(n.box), split=split))
+    return dataclasses.replace(part, bounds=box(part.bounds), nodes=nodes)
+
+
+def outcome(model, b, seed: int, part: partition.Partition | None = None) -> dict:
+    """What the hard cases compare: PVS sizes (sorted), per-polygon luminance, residual.
+
+    part : the partition to find the PVSs in (default: partition the model)
+    """
     pf, scf, cf = model
     opaque = partition_stage.opaque_mask(pf, scf)
-    part, _ = partition_stage.partition_model(pf, opaque)
+    own, _ = partition_stage.partition_model(pf, opaque)
+    part = own if part is None else part
     msgs = cli.Messages("report", quiet=True)
     cf_cells = cells.compute(part, pf, opaque, "conservative", 0, seed, None, msgs, [])
     size = radiosity.parse_length(b.chain_patch, pf.units)
@@ -490,8 +522,9 @@ def outcome(model, b, seed: int) -> dict:
                                      residual=b.hard_residual, seed=seed)
     lum = np.array([[shoot.luminance(pp.radiosity[s]).mean() for s in ("front", "back")]
                     for pp in pfile.polygons])
-    return {"pvs": sorted(len(c.pvs) for c in cf_cells.cells), "lum": lum,
-            "residual": float(np.max(sol.residual)), "shots": sol.shots}
+    return {"pvs": [len(c.pvs) for c in cf_cells.cells], "lum": lum,
+            "residual": float(np.max(sol.residual)), "shots": sol.shots,
+            "partition": part, "own_cells": len(own.leaves())}
 
 
 def rel_rms(a: np.ndarray, b: np.ndarray) -> float:
@@ -501,20 +534,25 @@ def rel_rms(a: np.ndarray, b: np.ndarray) -> float:
 def hard_cases(ch: Chain, model, seed: int) -> str:
     b = ch.budget
     base = outcome(model, b, seed)
-    noise = rel_rms(outcome(model, b, seed + 1)["lum"], base["lum"])
+    noise = rel_rms(outcome(model, b, seed + 1, base["partition"])["lum"], base["lum"])
     cases = [("translated by 1e6 units", np.eye(3), np.full(3, 1e6))] + \
         [(f"rotated 90 degrees about {'xyz'[a]}", rotation(a), np.zeros(3)) for a in range(3)]
     rows = []
+    n_cells = len(base["partition"].leaves())
     for label, R, offset in cases:
         t0 = time.perf_counter()
-        got = outcome(moved(model, R, offset), b, seed)
-        same = got["pvs"] == base["pvs"]
-        rows.append([label, "same" if same else f"differ (avg {np.mean(got['pvs']):.2f} "
-                     f"against {np.mean(base['pvs']):.2f})",
-                     rel_rms(got["lum"], base["lum"]), noise, time.perf_counter() - t0])
+        got = outcome(moved(model, R, offset), b, seed,
+                      moved_partition(base["partition"], R, offset))
+        differ = int(np.sum(np.array(got["pvs"]) != np.array(base["pvs"])))
+        rows.append([label, "same" if not differ else f"{differ} of {n_cells} cells differ",
+                     rel_rms(got["lum"], base["lum"]), noise,
+                     f"{got['own_cells']} cells" + (" (same)" if got["own_cells"] == n_cells
+                                                    else f" (not {n_cells})"),
+                     time.perf_counter() - t0])
         say(f"hard case {label}")
-    text = table(["case", "PVS sizes", "radiosity moved (rel RMS)",
-                  "seed-to-seed noise (rel RMS)", "s"], rows)
+    text = table(["case", "PVS of each cell (partition moved with the model)",
+                  "radiosity moved (rel RMS)", "seed-to-seed noise (rel RMS)",
+                  "partition of the moved model", "s"], rows)
     # Reflectance near 1: every surface at 0.99, the shots bounded
     pf, scf, cf = model
     bright = sc.ScFile(scf.units, [dataclasses.replace(s, reflectance=[0.99] * 3,
@@ -530,7 +568,11 @@ def hard_cases(ch: Chain, model, seed: int) -> str:
              f"{float(np.max(sol.residual)):.4g} (the model's own reflectances: "
              f"{base['residual']:.4g} after {base['shots']} shots); values finite: "
              f"{'yes' if finite else 'NO'}.\n")
-    return text + ("\nRadiosity moved: RMS over polygons and sides of the change in mean "
+    return text + ("\nThe PVSs are found in the model's own partition moved with it, so "
+                   "each cell can be compared with itself; the last column partitions the "
+                   "moved model afresh (the plane choice breaks ties between equal "
+                   "candidates by axis order, so a rotated model may be cut differently). "
+                   "Radiosity moved: RMS over polygons and sides of the change in mean "
                    "patch luminance, relative to its mean; the seed-to-seed noise is the same "
                    "measure between two seeds of the unmoved model, the bound it should stay "
                    "near.\n")
