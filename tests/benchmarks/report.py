@@ -193,12 +193,13 @@ def radiosity_section(ch: Chain, out: str, seed: int) -> str:
     args = SimpleNamespace(out=out, model=ch.stem, floor=b.floor, rays=b.rays,
                            patch_sizes=b.patch_sizes, patches=b.patches, spp=b.spp, seed=seed)
     model = bench_radiosity.load(ch.stem)
-    text = ""
+    if not any(model[2].emitters_of(c.id) for c in model[2].circuits):
+        return (f"The model has {len(model[2].circuits)} circuits and no emitters: there is "
+                "no light to solve, and radiosity writes zeros without casting a ray.\n")
     bench_radiosity.residual_against_shots(model, args, plt)
-    text += included(out, "radiosity_residual")
-    if any(model[2].emitters_of(c.id) for c in model[2].circuits):
-        bench_radiosity.error_against_time(model, args, plt)
-        text += "\n" + included(out, "radiosity_error")
+    text = included(out, "radiosity_residual")
+    bench_radiosity.error_against_time(model, args, plt)
+    text += "\n" + included(out, "radiosity_error")
     plt.close("all")
     return text
 
@@ -210,15 +211,18 @@ def peer_at_equal_error(stem: str, b: SimpleNamespace, seed: int, out: str) -> s
     against one dense Mitsuba reference with that reference's own noise
     variance taken out (bench_radiosity.own_error; the variance is measured
     from two independent halves of its samples). Mitsuba's runs at b.peer_spp
-    are scored the same way and fitted as e(n) = c / sqrt(n), which gives the
-    samples, and the time (linear in n), at which it matches each of our
-    errors. Mitsuba's time is for the sampled sites; the whole-model figure
+    are scored the same way; the runs that bracket each of our errors give
+    the samples and the time at which Mitsuba matches it. Mitsuba's time is
+    for the sampled sites; the whole-model figure
     scales it to every patch side that the circuit lights.
     """
     model = bench_radiosity.load(stem)
     pf, scf, cf = model
     msgs = cli.Messages("report", quiet=True)
-    cid = next(c.id for c in cf.circuits if cf.emitters_of(c.id))
+    cid = next((c.id for c in cf.circuits if cf.emitters_of(c.id)), None)
+    if cid is None:
+        return (f"Peer: {os.path.basename(stem)} has no emitters, so there is no lighting "
+                "to compare (name a lit model with --peer).\n")
     size = b.chain_patch
     pfile, sol, _ = bench_radiosity.solve(model, size, rays=b.rays[-1], seed=seed + 1,
                                           chosen=[cf.circuits[cid]])
@@ -249,21 +253,24 @@ def peer_at_equal_error(stem: str, b: SimpleNamespace, seed: int, out: str) -> s
                                              ref_var)
         ours.append((budget, wall, err))
         rows.append(["radiosity (ours)", f"{budget:g} rays", wall, wall, err, raw, "-"])
-    # Mitsuba's samples and time for our error: e = c / sqrt(n), c from the runs at the
-    # two largest n (heavy-tailed paths reach the 1/sqrt(n) regime only at many
-    # samples), fitted in log space; time a + b n
-    n = np.array([m[0] for m in mitsuba], float)
-    tail = [m for m in sorted(mitsuba)[-2:] if m[2] > 0]
-    c = float(np.exp(np.mean([np.log(m[2]) + 0.5 * np.log(m[0]) for m in tail]))) \
-        if tail else 0.0
-    per_spp, setup = (float(x) for x in np.polyfit(n, [m[1] for m in mitsuba], 1))
-    per_spp = max(per_spp, 1e-12)
+    # Mitsuba's samples for each of our errors, bracketed by its measured runs: the
+    # fewest samples that reached our error, and the most that did not
+    runs = sorted(mitsuba)
     equal = []
     for budget, wall, err in ours:
-        need = (c / err) ** 2 if err > 0 else float("inf")
-        sites_s = max(setup, 0.0) + need * per_spp
-        equal.append([f"{budget:g}", err, wall, need, sites_s, need * per_spp * scale,
-                      need * per_spp * scale / wall])
+        reached = [m for m in runs if m[2] <= err]
+        if reached:
+            hi = reached[0]
+            below = [m for m in runs if m[0] < hi[0]]
+            lo = below[-1] if below else (0, 0.0, 0.0)
+            need = f"{lo[0]}-{hi[0]}"
+            whole = f"{lo[1] * scale:.4g}-{hi[1] * scale:.4g}"
+            ratio = f"{lo[1] * scale / wall:.3g}-{hi[1] * scale / wall:.3g}"
+        else:
+            need = f"> {runs[-1][0]}"
+            whole = f"> {runs[-1][1] * scale:.4g}"
+            ratio = f"> {runs[-1][1] * scale / wall:.3g}"
+        equal.append([f"{budget:g}", err, wall, need, whole, ratio])
     text = (f"Peer: {os.path.basename(stem)}, circuit {cf.circuits[cid].name}, "
             f"{len(sites)} patch-centre sites drawn among the {sides} patch sides that the "
             f"circuit lights (in a pilot solution of {b.rays[-1]:g} rays, another seed), "
@@ -276,11 +283,13 @@ def peer_at_equal_error(stem: str, b: SimpleNamespace, seed: int, out: str) -> s
             "fixture) carry much of the light.\n\n")
     text += table(["renderer", "setting", "wall s (sites)", "wall s (whole model)",
                    "error", "raw difference from reference", "claimed noise"], rows)
-    text += ("\nAt equal error (Mitsuba's error fitted as e = c/sqrt(spp) to its two runs "
-             f"at the most samples, c = {c:.3g}; its time a + b spp, b = {per_spp:.3g} s per spp over the sites; "
-             "the whole-model time scales b spp to every lit patch side):\n\n")
-    text += table(["our rays", "our error", "our wall s", "Mitsuba spp for it",
-                   "Mitsuba s (sites)", "Mitsuba s (whole model)", "Mitsuba / ours"], equal)
+    text += ("\nAt equal error, from the measured runs alone (no fitted curve: with "
+             "heavy-tailed paths Mitsuba's error need not fall as 1/sqrt(spp) over these "
+             "budgets): the samples per point at which Mitsuba first reached each of our "
+             "errors, after the largest at which it had not, and the whole-model time of "
+             "those runs (its time over the sites scaled to every lit patch side):\n\n")
+    text += table(["our rays", "our error", "our wall s", "Mitsuba spp to match",
+                   "Mitsuba s (whole model)", "Mitsuba / ours"], equal)
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.loglog([m[1] * scale for m in mitsuba], [max(m[2], 1e-4) for m in mitsuba], "s-",
               label="Mitsuba 3, scaled to every lit patch side")
@@ -506,24 +515,26 @@ def moved_partition(part: partition.Partition, R: np.ndarray,
     return dataclasses.replace(part, bounds=box(part.bounds), nodes=nodes)
 
 
-def outcome(model, b, seed: int, part: partition.Partition | None = None) -> dict:
+def outcome(model, b, seed: int, part: partition.Partition | None = None,
+            threshold: float | None = None) -> dict:
     """What the hard cases compare: PVS sizes (sorted), per-polygon luminance, residual.
 
     part : the partition to find the PVSs in (default: partition the model)
     """
     pf, scf, cf = model
     opaque = partition_stage.opaque_mask(pf, scf)
-    own, _ = partition_stage.partition_model(pf, opaque)
+    own, _ = partition_stage.partition_model(pf, opaque) if threshold is None else \
+        partition_stage.partition_model(pf, opaque, threshold=threshold)
     part = own if part is None else part
     msgs = cli.Messages("report", quiet=True)
     cf_cells = cells.compute(part, pf, opaque, "conservative", 0, seed, None, msgs, [])
     size = radiosity.parse_length(b.chain_patch, pf.units)
     pfile, sol = radiosity.radiosity(pf, scf, cf, patch_size=size, rays=b.hard_rays,
                                      residual=b.hard_residual, seed=seed)
-    lum = np.array([[shoot.luminance(pp.radiosity[s]).mean() for s in ("front", "back")]
-                    for pp in pfile.polygons])
+    lum = np.array([[shoot.luminance(pp.radiosity[s]).mean() if pp.radiosity[s].size else 0.0
+                     for s in ("front", "back")] for pp in pfile.polygons])
     return {"pvs": [len(c.pvs) for c in cf_cells.cells], "lum": lum,
-            "residual": float(np.max(sol.residual)), "shots": sol.shots,
+            "residual": float(np.max(sol.residual, initial=0.0)), "shots": sol.shots,
             "partition": part, "own_cells": len(own.leaves())}
 
 
@@ -533,7 +544,9 @@ def rel_rms(a: np.ndarray, b: np.ndarray) -> float:
 
 def hard_cases(ch: Chain, model, seed: int) -> str:
     b = ch.budget
-    base = outcome(model, b, seed)
+    flags = shlex.split(ch.partition_flags)
+    threshold = float(flags[flags.index("--threshold") + 1]) if "--threshold" in flags else None
+    base = outcome(model, b, seed, threshold=threshold)
     noise = rel_rms(outcome(model, b, seed + 1, base["partition"])["lum"], base["lum"])
     cases = [("translated by 1e6 units", np.eye(3), np.full(3, 1e6))] + \
         [(f"rotated 90 degrees about {'xyz'[a]}", rotation(a), np.zeros(3)) for a in range(3)]
@@ -542,7 +555,7 @@ def hard_cases(ch: Chain, model, seed: int) -> str:
     for label, R, offset in cases:
         t0 = time.perf_counter()
         got = outcome(moved(model, R, offset), b, seed,
-                      moved_partition(base["partition"], R, offset))
+                      moved_partition(base["partition"], R, offset), threshold)
         differ = int(np.sum(np.array(got["pvs"]) != np.array(base["pvs"])))
         rows.append([label, "same" if not differ else f"{differ} of {n_cells} cells differ",
                      rel_rms(got["lum"], base["lum"]), noise,
@@ -553,6 +566,10 @@ def hard_cases(ch: Chain, model, seed: int) -> str:
     text = table(["case", "PVS of each cell (partition moved with the model)",
                   "radiosity moved (rel RMS)", "seed-to-seed noise (rel RMS)",
                   "partition of the moved model", "s"], rows)
+    text += ("\nConservative PVSs in a rotated frame may differ from the unrotated ones and "
+             "stay conservative: the portal search follows portals in an order set by the "
+             "axes, and which sequences it prunes as contained in others depends on that "
+             "order.\n")
     # Reflectance near 1: every surface at 0.99, the shots bounded
     pf, scf, cf = model
     bright = sc.ScFile(scf.units, [dataclasses.replace(s, reflectance=[0.99] * 3,
@@ -565,7 +582,7 @@ def hard_cases(ch: Chain, model, seed: int) -> str:
     finite = bool(np.all(np.isfinite(sol.radiosity)))
     text += (f"\nReflectance 0.99 on every surface ({4 * max(b.shots)} shots at most): "
              f"{sol.shots} shots in {time.perf_counter() - t0:.2f} s, unshot fraction left "
-             f"{float(np.max(sol.residual)):.4g} (the model's own reflectances: "
+             f"{float(np.max(sol.residual, initial=0.0)):.4g} (the model's own reflectances: "
              f"{base['residual']:.4g} after {base['shots']} shots); values finite: "
              f"{'yes' if finite else 'NO'}.\n")
     return text + ("\nThe PVSs are found in the model's own partition moved with it, so "
