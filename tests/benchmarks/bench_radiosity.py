@@ -134,9 +134,9 @@ def residual_against_shots(model, args, plt) -> None:
     """
     pfile, sol, wall = solve(model, args.patch_sizes[0], residual=args.floor,
                              rays=args.rays[0], seed=args.seed)
-    hist = np.array(sol.stats["history"] + [(sol.shots, sol.rays, float(np.max(sol.residual)),
-                                             float(np.mean(sol.residual)),
-                                             sol.stats["history"][-1][4])])
+    last = (sol.shots, sol.rays, float(np.max(sol.residual, initial=0.0)),
+            float(np.mean(sol.residual)), sol.stats["history"][-1][4])
+    hist = np.array(sol.stats["history"] + [last])
     shots, worst = hist[:, 0], hist[:, 2]
     marks = np.unique(np.searchsorted(shots, np.geomspace(max(shots[1], 1), shots[-1], 8)))
     rows = [[int(shots[i]), float(worst[i]), float(hist[i, 3]), int(hist[i, 1]),

@@ -566,10 +566,11 @@ def hard_cases(ch: Chain, model, seed: int) -> str:
     text = table(["case", "PVS of each cell (partition moved with the model)",
                   "radiosity moved (rel RMS)", "seed-to-seed noise (rel RMS)",
                   "partition of the moved model", "s"], rows)
-    text += ("\nConservative PVSs in a rotated frame may differ from the unrotated ones and "
-             "stay conservative: the portal search follows portals in an order set by the "
-             "axes, and which sequences it prunes as contained in others depends on that "
-             "order.\n")
+    text += ("\nThe conservative portal search follows portals in an order set by the "
+             "axes and is not exactly invariant under rotation (even without its branch "
+             "cap): a rotated frame may give some cells a larger or smaller PVS. Both are "
+             "conservative: on the office rotated about z, pvscheck found no false-invisible "
+             "pixel.\n")
     # Reflectance near 1: every surface at 0.99, the shots bounded
     pf, scf, cf = model
     bright = sc.ScFile(scf.units, [dataclasses.replace(s, reflectance=[0.99] * 3,
