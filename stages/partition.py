@@ -84,6 +84,7 @@ SEE ALSO
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -137,6 +138,12 @@ def opaque_mask(pf: poly.PolyFile, surfaces: sc.ScFile | None, sc_name: str = ""
                                  f"{p.id} of {poly_name})")
         out[i] = s.opaque
     return out
+
+
+def default_limits(units: str) -> subdivide.Limits:
+    """The program's default limits for a model in these units (--min-cell-size in metres)."""
+    return dataclasses.replace(_DEFAULT_LIMITS, min_cell_size=subdivide.MIN_CELL_SIZE_M /
+                               jsonl.UNITS_M.get(units, 1.0))
 
 
 def partition_model(pf: poly.PolyFile, opaque: np.ndarray,

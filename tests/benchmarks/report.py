@@ -523,8 +523,9 @@ def outcome(model, b, seed: int, part: partition.Partition | None = None,
     """
     pf, scf, cf = model
     opaque = partition_stage.opaque_mask(pf, scf)
-    own, _ = partition_stage.partition_model(pf, opaque) if threshold is None else \
-        partition_stage.partition_model(pf, opaque, threshold=threshold)
+    limits = partition_stage.default_limits(pf.units)
+    own, _ = partition_stage.partition_model(pf, opaque, limits=limits) if threshold is None \
+        else partition_stage.partition_model(pf, opaque, threshold=threshold, limits=limits)
     part = own if part is None else part
     msgs = cli.Messages("report", quiet=True)
     cf_cells = cells.compute(part, pf, opaque, "conservative", 0, seed, None, msgs, [])
