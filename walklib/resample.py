@@ -52,7 +52,7 @@ def resample(vertices: np.ndarray, patches: list[list[int]], patch_values: np.nd
     returns      : (v, k, 3) float, the area-weighted average of the patches
                    sharing each vertex; 0 at a vertex that no patch uses
     """
-    return _divide(*_weighted_sums(len(vertices), patches, patch_values, patch_areas))
+    return resample_many([len(vertices)], [patches], patch_values, patch_areas)[0]
 
 
 def resample_many(vertex_counts: list[int], patches: list[list[list[int]]],
@@ -74,7 +74,7 @@ def resample_many(vertex_counts: list[int], patches: list[list[list[int]]],
     owner = np.repeat(np.arange(len(patches)), [len(ps) for ps in patches])
     corner_vertex += vstart[owner][corner_patch]
     colours = _sum_and_divide(int(vstart[-1]), corner_vertex, corner_patch,
-                              patch_values.reshape(len(patch_values), -1),
+                              patch_values.reshape(len(patch_values), int(np.prod(tail))),
                               np.asarray(patch_areas, dtype=np.float64))
     colours = colours.reshape((int(vstart[-1]),) + tail)
     return [colours[vstart[i]:vstart[i + 1]] for i in range(len(patches))]

@@ -61,7 +61,7 @@ import bench_visibility  # noqa: E402
 from formats import cell, circuit, display, partition, path, poly, sc  # noqa: E402
 from stages import cells, pvscheck, radiosity, refrender, render, table1  # noqa: E402
 from stages import partition as partition_stage  # noqa: E402
-from walklib import cli, displaybuild, refine, shoot  # noqa: E402
+from walklib import cli, displaybuild, refine, shoot, subdivide  # noqa: E402
 
 SECTIONS = ["Build", "Table 1", "Visibility", "Radiosity", "Display", "Rendering",
             "Effects called for and skipped", "Numerical hard cases",
@@ -517,15 +517,16 @@ def moved_partition(part: partition.Partition, R: np.ndarray,
 
 def outcome(model, b, seed: int, part: partition.Partition | None = None,
             threshold: float | None = None) -> dict:
-    """What the hard cases compare: PVS sizes (sorted), per-polygon luminance, residual.
+    """What the hard cases compare: PVS size per cell, per-polygon luminance, residual.
 
-    part : the partition to find the PVSs in (default: partition the model)
+    part : the partition to find the PVSs in (default: the model's own)
+    threshold : the partition's threshold (default: the program's)
     """
     pf, scf, cf = model
     opaque = partition_stage.opaque_mask(pf, scf)
-    limits = partition_stage.default_limits(pf.units)
-    own, _ = partition_stage.partition_model(pf, opaque, limits=limits) if threshold is None \
-        else partition_stage.partition_model(pf, opaque, threshold=threshold, limits=limits)
+    own, _ = partition_stage.partition_model(
+        pf, opaque, threshold=subdivide.THRESHOLD if threshold is None else threshold,
+        limits=partition_stage.default_limits(pf.units))
     part = own if part is None else part
     msgs = cli.Messages("report", quiet=True)
     cf_cells = cells.compute(part, pf, opaque, "conservative", 0, seed, None, msgs, [])
