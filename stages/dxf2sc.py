@@ -19,21 +19,28 @@ DESCRIPTION
     1. the first rule of the --map file that matches the surface name (a
        renaming rule), the layer, the innermost block or the colour;
     2. a true colour (the entity's, from the surface name, or the layer's)
-       is a measured reflectance: rho = rgb / 255;
+       is a measured reflectance: rho = rgb / 255; on a surface that
+       level 3 made transmitting (glass), it is the glass's tint instead:
+       the transmittance is scaled by rgb / max(rgb) ("truecolor:...:tint");
     3. the built-in default rule for the layer name (NCS/AIA: A-WALL,
        A-DOOR, A-GLAZ glass with transmittance and not opaque, A-FLOR,
        A-CLNG, A-ROOF, A-COLS, A-STRS, I-FURN, Q-CASE, E-LITE fixture
        housing, *LENS* and E-LITE-EMIT* emitters), else the EnergyPlus DXF
        convention for ACI colours (43 wall, 8 floor, 15 roof/ceiling, 143
-       window glass, 45 door, 195 shading);
+       window glass, 45 door, 195 shading), else, for a layer named as
+       glass (GLASS, GLAZ or WINDOW in it, in any case, and none of FRAME,
+       SILL, MULLION, JAMB, TRIM, LINTEL, DOOR, BLIND, SHADE, CURTAIN; or
+       "Gl" then a capital, digit, _ or -, as Radiance models name theirs:
+       GlDay, GlView), clear glass: reflectance 0.08, transmittance 0.8,
+       not opaque ("name:glass");
     4. an ACI colour is a paint colour: rho = 0.8 rgb / 255.
 
     Fields no level sets take: back reflectance = front reflectance, no
     transmittance, no emission, not an emitter, two-sided, opaque. Each
     reflectance channel is clamped to [0, 0.95]; clamps are counted. The
     "rule" field of each record lists the levels that applied, highest
-    first (map:NAME, truecolor:entity|layer, default:NAME, energyplus:NAME,
-    aci:N), so a diff of two .sc files shows why a value changed. When the
+    first (map:NAME, truecolor:entity|layer[:tint], default:NAME,
+    energyplus:NAME, name:glass, aci:N), so a diff of two .sc files shows why a value changed. When the
     polygons of one surface lie on different layers or blocks that match
     different rules, the first polygon's rule is used and the case counted.
 

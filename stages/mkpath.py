@@ -33,6 +33,10 @@ DESCRIPTION
     level) below the cell's top when the eye, --eye-height above it, is in
     the cell, nothing lies within --headroom above the floor and nothing
     within --clearance around the eye or the knee (twice --step up).
+    Where the model's lowest floors (those within 0.5 m of the lowest)
+    face down by most of their area, as in exports that draw every surface
+    facing out of its zone (EnergyPlus, ESP-r), a level polygon facing
+    either way is a floor; stderr says so.
 
     Walking. A person can walk straight from one eye position to another
     when the eye line and a knee line, at the middle of the body and
@@ -212,6 +216,9 @@ def _work(args, msgs: cli.Messages):
                   f"{result.order[0]}: skipped")
     if len(result.skipped) > SHOWN_SKIPPED:
         msgs.warn(f"{len(result.skipped) - SHOWN_SKIPPED} more rooms skipped")
+    if result.floors_face_down:
+        msgs.info("floors drawn facing down (surfaces face out of their zones, as energy-model "
+                  "exports draw them): horizontal polygons facing either way are floors")
     msgs.info(f"{len(result.rooms)} rooms, {len(result.order)} visited from room "
               f"{result.order[0]}, {len(result.skipped)} skipped; "
               f"{len(result.doorways)} doorway openings crossed")

@@ -2,8 +2,8 @@
     openings - cut doors and windows drawn as faces out of the walls they lie on
 
 SYNOPSIS
-    openings [--hole | --keep] [--layer GLOB] [--aci N] [--surface GLOB]
-             [--no-defaults] [--setback METRES] [MODEL.poly] [-o REPAIRED.poly]
+    openings [--hole | --keep] [--glass keep|hole] [--layer GLOB] [--aci N]
+             [--surface GLOB] [--no-defaults] [--no-insets] [--setback METRES] [MODEL.poly] [-o REPAIRED.poly]
 
 DESCRIPTION
     CAD exports often draw a door or a window as a face over an uncut wall:
@@ -23,15 +23,28 @@ DESCRIPTION
     GLASS, GLAZ or OPENING, unless it also contains FRAME, SILL, JAMB,
     LINTEL, MULLION, TRIM, OUTDOOR or INDOOR (a window frame is no
     window). ESP-r's colours (5 window, 34 door) are common colours of
-    other things too: name them with --aci.
+    other things too, so they are not built in; such openings are found by
+    how they lie instead: a surface whose faces are all vertical insets,
+    each inside a wall face of another surface in the wall's plane and
+    smaller than it, is an opening surface (a colour that also draws a
+    wall, a floor or a ceiling of its own is not). The surfaces found so
+    are listed on stderr; --no-insets turns this off, and --aci names
+    colours outright.
 
     An opening lies on its wall when it overlaps polygons of its own plane
     (facing either way: a partition drawn from both sides is cut on both
     faces); each of them is cut. With --hole (the default) the opening
     face is then removed: the opening is empty, a doorway for visibility
-    (cells see each other through it) that lets light through. With --keep
-    it stays as its own surface (a closed door, glass with its own
-    attributes) and only the wall is cut.
+    (cells see each other through it) that lets light through. Glazing is
+    the exception (--glass keep, the default): a face named as glass
+    (layers A-GLAZ*, A-WIND*, the EnergyPlus window colour 143, a name
+    containing WINDOW, GLASS or GLAZ and not DOOR) or an inset that does
+    not reach the bottom of its wall (a window, not a door) stays as its
+    own surface in the cut wall, so that its .sc attributes (transmittance)
+    let daylight in and the view meets a pane, not the void outside;
+    --glass hole removes it as well. With --keep every opening face stays
+    as its own surface (a closed door, glass with its own attributes) and
+    only the wall is cut.
 
     An opening that overlaps nothing in its plane is set back when a
     parallel plane lies within --setback of it on one side or the other
@@ -121,6 +134,12 @@ OPTIONS = [
             help="Surface names of openings (repeatable)."),
     cli.Opt("--no-defaults", action="store_true",
             help="Use only the patterns given, not the built-in layers, colours and names."),
+    cli.Opt("--glass", choices=["keep", "hole"], default="keep",
+            help="Glazing openings on their wall: keep the pane as its own surface in the cut "
+                 "wall (the default), or remove it like a door (hole)."),
+    cli.Opt("--no-insets", action="store_true",
+            help="Do not take surfaces whose faces all lie as insets inside walls of other "
+                 "surfaces as openings (found by default; --no-defaults turns it off too)."),
     cli.Opt("--setback", type=float, default=DEFAULT_SETBACK_M, metavar="METRES",
             help="How far a parallel opening may lie from its wall (about a wall's "
                  "thickness; 0 finds openings on their wall only)."),
@@ -137,7 +156,8 @@ def _work(args, msgs: cli.Messages):
                              cli.EXIT_USAGE)
     repair.run_filter(PROG, args, msgs, lambda pf, provenance: cut_openings(
         pf, args.keep, args.layer, args.aci, args.surface, not args.no_defaults,
-        args.tolerance, provenance, args.setback))
+        args.tolerance, provenance, args.setback,
+        not (args.no_insets or args.no_defaults), args.glass))
 
 
 def main(argv=None):

@@ -49,6 +49,26 @@ def test_true_colour_layer_is_measured_reflectance():
     assert s["FAB"].rule == "truecolor:layer"
 
 
+def test_layers_named_as_glass_are_glass_tinted_by_their_true_colour():
+    """Radiance conversions name glass GlDay, GlView; others Glass, Glazing, Window;
+    a frame, sill or door of a window is not glass, nor is a Glulam beam."""
+    names = ["GlDay", "Gl_South", "Window-Glass", "GLAZING", "WindowFrame", "Window_Sill",
+             "Glulam", "GLASSDOOR"]
+    pf = make_poly(names)
+    styles = dict(colours(), glday=Colour(rgb=(167, 167, 150)))
+    msgs = cli.Messages("dxf2sc", quiet=True)
+    s = surfaces.surface_attributes(pf, styles, None, msgs, []).by_name()
+    for name in names[:4]:
+        assert s[name].opaque is False and s[name].transmittance[0] > 0.5, name
+        assert s[name].reflectance[0] + s[name].transmittance[0] <= 1.0, name
+    for name in names[4:]:
+        assert s[name].opaque is True and max(s[name].transmittance) == 0.0, name
+    # A true colour on glass tints what it passes on and leaves its reflectance
+    assert s["GlDay"].reflectance == pytest.approx([0.08] * 3)
+    assert s["GlDay"].transmittance == pytest.approx([0.8, 0.8, 0.8 * 150 / 167])
+    assert s["GlDay"].rule == "truecolor:layer:tint; name:glass"
+
+
 def test_aci7_is_white_paint_and_energyplus_143_is_glass():
     s, _ = attrs(make_poly(["PAINT", "PAINT:aci143"]))
     assert s["PAINT"].reflectance == pytest.approx([0.8, 0.8, 0.8])

@@ -167,13 +167,19 @@ DOORS = [2.0, 6.0, 10.0]              # x of each room's doorway in the y = 2 wa
 SEALED = (0.0, -4.0, 4.0, 0.0)        # a room with no door, south of the corridor
 
 
-def building(stem: str) -> None:
-    """The corridor, its three rooms and the sealed room as .poly and .sc (metres)."""
+def building(stem: str, face_out: bool = False) -> None:
+    """The corridor, its three rooms and the sealed room as .poly and .sc (metres).
+
+    face_out : floors and ceilings face out of their rooms (down and up), as
+               energy-model exports draw them
+    """
     faces = []
 
     def add(surface, corners, normal):
-        faces.append(poly.Polygon(len(faces), surface, np.array(corners, dtype=float),
-                                  np.array(normal, dtype=float)))
+        corners, normal = np.array(corners, dtype=float), np.array(normal, dtype=float)
+        if face_out and surface in ("FLOOR", "CEILING"):
+            corners, normal = corners[::-1].copy(), -normal
+        faces.append(poly.Polygon(len(faces), surface, corners, normal))
 
     def wall_y(x0, x1, y, z0, z1):
         add("WALL", [(x0, y, z0), (x1, y, z0), (x1, y, z1), (x0, y, z1)], (0, -1, 0))
@@ -213,14 +219,18 @@ def _inside(point, rect) -> bool:
     return x0 < point[0] < x1 and y0 < point[1] < y1
 
 
-def test_corridor_building_tour_and_the_room_that_cannot_be_reached(tmp_path, capsys):
+@pytest.mark.parametrize("face_out", [False, True])
+def test_corridor_building_tour_and_the_room_that_cannot_be_reached(tmp_path, capsys, face_out):
+    """Drawn either way: floors facing into their rooms, or facing down and
+    out of them as energy-model exports draw every surface."""
     stem = str(tmp_path / "corridor")
-    building(stem)
+    building(stem, face_out)
     capsys.readouterr()
     out = str(tmp_path / "corridor.tour.path")
     argv = [*(f"{stem}.{e}" for e in ("partition", "cell", "poly", "sc")), "-o", out]
     assert mkpath.main(argv) == 0
     err = capsys.readouterr().err
+    assert ("floors drawn facing down" in err) == face_out
     walk = path.read(out)
     stops = [eye for _, eye, _ in stops_of(walk)]
     for rect in [CORRIDOR, *ROOMS]:

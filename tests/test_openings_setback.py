@@ -338,7 +338,9 @@ def test_eplus_every_window_s_wall_is_cut_and_closed(eplus_poly):
     assert _cut_by(result) >= {pf.polygons[i].id for i in windows + doors}
     assert len(_cut_by(result) & {pf.polygons[i].id for i in windows}) == len(windows)
     assert result.notes == ["openings found 66: on their wall 44, set back and projected 22, "
-                            "unhosted 0; reveal faces added 88"]
+                            "unhosted 0; reveal faces added 88",
+                            "glazing kept as its own surface in its cut wall: 23 faces "
+                            "(--glass hole removes them)"]
     out = result.polyfile.polygons
     # Around each set-back window: its reveals' edges each shared by two, opposite ways
     uses = edge_uses(out)
@@ -368,9 +370,14 @@ def test_eplus_every_window_s_wall_is_cut_and_closed(eplus_poly):
     assert all(pf.polygons[h].surface.endswith(f":aci{eplus.WALL}") for h in hit)
 
 
-def test_eplus_doorways_open_and_set_back_glass_stays_by_default(eplus_poly):
+def test_eplus_doorways_open_and_glass_stays_by_default(eplus_poly):
     pf = eplus_poly
     result = cut.cut_openings(pf)
+    surfaces = Counter(p.surface.rsplit(":", 1)[1] for p in result.polyfile.polygons)
+    # Doors become holes; panes stay: 22 set back in their reveals, 23 in their cut walls
+    assert surfaces[f"aci{eplus.DOOR}"] == 0 and surfaces[f"aci{eplus.WINDOW}"] == 22 + 23
+    assert result.counts()["opening removed"] == 21
+    result = cut.cut_openings(pf, glass="hole")
     surfaces = Counter(p.surface.rsplit(":", 1)[1] for p in result.polyfile.polygons)
     assert surfaces[f"aci{eplus.DOOR}"] == 0 and surfaces[f"aci{eplus.WINDOW}"] == 22
     assert result.counts()["opening removed"] == 23 + 21

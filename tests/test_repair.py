@@ -77,6 +77,10 @@ def test_door_becomes_a_hole_whose_outline_is_the_door():
     pf = wall_with_door_and_window()
     out = cut.cut_openings(pf).polyfile
     assert [p.surface for p in out.polygons].count("A-DOOR") == 0
+    # Glazing stays as its own surface in the cut wall by default
+    glass = [p for p in out.polygons if p.surface == "A-GLAZ"]
+    assert len(glass) == 1 and np.array_equal(glass[0].vertices, pf.polygons[3].vertices)
+    out = cut.cut_openings(pf, glass="hole").polyfile
     assert [p.surface for p in out.polygons].count("A-GLAZ") == 0
     door_wall = [p for p in out.polygons if p.parents == [0]]
     # The door reaches the floor: one concave piece, the wall less the door
@@ -92,7 +96,7 @@ def test_door_becomes_a_hole_whose_outline_is_the_door():
 
 def test_window_becomes_a_hole_cut_into_four_simple_pieces():
     pf = wall_with_door_and_window()
-    out = cut.cut_openings(pf).polyfile
+    out = cut.cut_openings(pf, glass="hole").polyfile
     pieces = [p for p in out.polygons if p.parents == [2]]
     assert len(pieces) == 4
     for p in pieces:
@@ -123,10 +127,49 @@ def test_keep_leaves_the_opening_as_its_own_surface():
 def test_openings_by_colour_and_surface_and_without_defaults():
     pf = make([("ZONE_1:aci43", rect_xz(0, 4, 0, 3)), ("ZONE_1:aci143", rect_xz(1, 3, 1, 2)),
                ("WALL", rect_xz(4, 8, 0, 3)), ("PANEL", rect_xz(5, 6, 1, 2))])
-    out = cut.cut_openings(pf, surfaces=["panel"]).polyfile
+    out = cut.cut_openings(pf, surfaces=["panel"], glass="hole").polyfile
     assert {p.surface for p in out.polygons} == {"ZONE_1:aci43", "WALL"}
+    out = cut.cut_openings(pf, surfaces=["panel"]).polyfile
+    assert {p.surface for p in out.polygons} == {"ZONE_1:aci43", "ZONE_1:aci143", "WALL"}
     out = cut.cut_openings(pf, defaults=False).polyfile
     assert len(out.polygons) == 4 and all(p.parents == [p.id] for p in out.polygons)
+
+
+def espr_walls():
+    """Two zones' walls in the plane y = 0 drawn the ESP-r way: a partition drawn by
+    both zones, a door of colour 34 on it drawn by both, a window of colour 5 in
+    an outside wall, and a colour 3 panel that is also a whole wall elsewhere."""
+    return make([("living", rect_xz(0, 5, 0, 2.4)),
+                 ("hall", rect_xz(0, 5, 0, 2.4)[::-1]),
+                 ("living:aci34", rect_xz(2, 2.8, 0, 2.0)),
+                 ("hall:aci34", rect_xz(2, 2.8, 0, 2.0)[::-1]),
+                 ("living", rect_xz(6, 10, 0, 2.4)),
+                 ("living:aci5", rect_xz(7, 8.5, 0.9, 2.0)),
+                 ("living:aci3", rect_xz(9, 9.5, 0.5, 1.0)),
+                 ("living:aci3", rect_xz(0, 4, 0, 2.4, y=-3)),
+                 ("living", rect_xy(0, 10, -3, 0))])
+
+
+def test_openings_found_by_how_they_lie_doors_become_holes_windows_stay():
+    pf = espr_walls()
+    result = cut.cut_openings(pf)
+    out = result.polyfile
+    surfaces = Counter(p.surface for p in out.polygons)
+    # The doors (reaching the wall's bottom) are holes through both faces
+    assert "living:aci34" not in surfaces and "hall:aci34" not in surfaces
+    # The window stays as a pane in its cut wall
+    assert surfaces["living:aci5"] == 1
+    # A colour that also draws a whole wall is not an opening
+    assert surfaces["living:aci3"] == 2
+    for host in (0, 1):
+        pieces = [p for p in out.polygons if p.parents == [host]]
+        assert sum(polygon_area(p.vertices) for p in pieces) == pytest.approx(5 * 2.4 - 0.8 * 2.0)
+    window_wall = [p for p in out.polygons if p.parents == [4]]
+    assert sum(polygon_area(p.vertices) for p in window_wall) == pytest.approx(4 * 2.4 - 1.5 * 1.1)
+    assert any("hall:aci34 (door)" in n and "living:aci5 (window)" in n for n in result.notes)
+    # --no-insets: nothing is an opening by its colour
+    out = cut.cut_openings(pf, insets=False).polyfile
+    assert len(out.polygons) == len(pf.polygons)
 
 
 def test_an_opening_on_no_wall_is_kept_and_listed():
@@ -163,7 +206,7 @@ def test_energyplus_walls_get_their_window_holes(tmp_path):
     pf = poly.read(str(tmp_path / "e.poly"))
     windows = [p for p in pf.polygons if p.surface.endswith(":aci143")]
     assert len(windows) == 12
-    result = cut.cut_openings(pf)
+    result = cut.cut_openings(pf, glass="hole")
     out = result.polyfile
     assert not any(p.surface.endswith(":aci143") for p in out.polygons)
     assert result.counts() == {"opening removed": 12, "wall cut": 12}

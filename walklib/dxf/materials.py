@@ -11,10 +11,14 @@ once, and holds the colour conventions dxf2sc falls back on:
 - reflectances are clamped to [0, RHO_MAX] per channel, so that no surface
   reflects all the light it receives;
 - the built-in default rules (walklib/dxf/ncs_defaults.scmap) give the NCS/AIA
-  layer names and the EnergyPlus colour convention their materials.
+  layer names and the EnergyPlus colour convention their materials;
+- failing those, a layer named as glass (`is_glass_name`: GLASS, GLAZ or
+  WINDOW in it and no part round a pane, or the "Gl" abbreviation of
+  Radiance models: GlDay, GlView, Gl_South) is clear glass (GLASS).
 """
 from __future__ import annotations
 
+import re
 from functools import lru_cache
 from importlib import resources
 
@@ -26,6 +30,24 @@ ACI_PAINT = 0.8
 
 # The built-in rules, package data beside this module
 DEFAULTS = "ncs_defaults.scmap"
+
+
+# Clear glass where only the name says glass: 8% reflected, 80% passed on
+GLASS = {"reflectance": [0.08, 0.08, 0.08], "transmittance": [0.8, 0.8, 0.8], "opaque": False}
+GLASS_WORDS = ("glass", "glaz", "window")
+NOT_GLASS_WORDS = ("frame", "sill", "mullion", "jamb", "trim", "lintel", "door", "blind",
+                   "shade", "curtain")
+GL_ABBREVIATION = re.compile(r"^Gl([A-Z0-9_\-]|$)")
+
+
+def is_glass_name(layer: str) -> bool:
+    """Whether a layer's name says glass: GLASS, GLAZ or WINDOW in any case
+    with no FRAME, SILL, MULLION, JAMB, TRIM, LINTEL, DOOR, BLIND, SHADE or
+    CURTAIN, or "Gl" then a capital, digit, _ or - (GlDay, GlView, Gl_S)."""
+    lowered = layer.lower()
+    if any(w in lowered for w in NOT_GLASS_WORDS):
+        return False
+    return any(w in lowered for w in GLASS_WORDS) or bool(GL_ABBREVIATION.match(layer))
 
 
 def aci_reflectance(aci: int) -> list[float]:

@@ -33,10 +33,21 @@ def resolve(surface: str, layer: str, block: str | None, colours: dict[str, Colo
     if found:
         fields.update(found[0])
         applied.append(found[1])
-    # Level 2: a true colour is a measured reflectance
+    elif materials.is_glass_name(layer) or materials.is_glass_name(name_layer):
+        fields.update(materials.GLASS)
+        applied.append("name:glass")
+    # Level 2: a true colour is a measured reflectance; on glass, its tint
     if colour.rgb is not None:
-        fields["reflectance"] = materials.true_colour_reflectance(colour.rgb)
-        applied.append("truecolor:entity" if own_colour else "truecolor:layer")
+        source = "truecolor:entity" if own_colour else "truecolor:layer"
+        if max(fields.get("transmittance", [0.0])) > 0.0:
+            if max(colour.rgb) > 0:
+                top = max(colour.rgb)
+                fields["transmittance"] = [t * (c / top) for t, c in
+                                           zip(fields["transmittance"], colour.rgb)]
+            applied.append(source + ":tint")
+        else:
+            fields["reflectance"] = materials.true_colour_reflectance(colour.rgb)
+            applied.append(source)
     # Level 1: the user's mapping rules
     if user_map is not None:
         found = user_map.attributes_for(layer, block, colour, surface)

@@ -24,6 +24,15 @@ An opening is a polygon marked by layer, colour or surface name
   side) shares its hole and reveals.
 
 Openings that find no wall either way are kept as they are and counted.
+
+Exporters that mark openings by a colour of their own (ESP-r's 5 and 34,
+which are common colours of other things too) are recognised by how the
+faces lie rather than by name (`inset_surfaces`): a surface all of whose
+faces are insets, each lying inside a wall face of another surface in the
+wall's plane, is an opening surface. A wall colour that also draws whole
+walls, a floor pattern, a ceiling tile are not insets: only vertical
+faces count, and one face of the surface that is not an inset (or is
+larger than its wall) disqualifies it.
 """
 from __future__ import annotations
 
@@ -43,9 +52,17 @@ DEFAULT_ACI = [143, 45]
 # Name heuristics: a layer or surface name containing one of these words ...
 DEFAULT_NAMES = ["*door*", "*window*", "*glass*", "*glaz*", "*opening*"]
 # ... is an opening unless it also names a part round one, or a place
+# Glazing among the openings: kept as its own surface unless glass="hole"
+GLAZING_LAYERS = ["A-GLAZ*", "A-WIND*"]
+GLAZING_ACI = [143]
+GLAZING_NAMES = ["*window*", "*glass*", "*glaz*"]
 NOT_OPENING_NAMES = ["*frame*", "*sill*", "*jamb*", "*lintel*", "*mullion*", "*trim*",
                      "*outdoor*", "*indoor*"]
 DEFAULT_SETBACK_M = 0.3
+# A face is vertical (a wall, a door, a window) when its normal's z is below this
+VERTICAL_Z = 0.1
+# An inset covers at most this share of the wall face(s) round it
+INSET_MAX_SHARE = 0.9
 HOLE_CUT = "wall cut"
 OPENING_REMOVED = "opening removed"
 NO_HOST = "opening on no wall (kept)"
@@ -87,6 +104,72 @@ class WallFace:
     hosts: list[int]
     outline: np.ndarray
     distance: float
+
+
+def inset_surfaces(polygons: list[poly.Polygon], opening: list[bool],
+                   groups: list[list[int]], tol: float) -> dict[str, bool]:
+    """The surfaces whose faces are all insets in walls of other surfaces.
+
+    A face is an inset when it is vertical and lies inside (to tol x its
+    perimeter) the union of the faces of its plane (facing either way) that
+    have another surface and are not openings, and covers at most
+    INSET_MAX_SHARE of the largest of those it overlaps (a wall drawn twice,
+    once by each zone, is no inset in its twin). A surface is an inset
+    surface when it has at least one face and every face of it is an inset
+    (a colour that also draws a wall of its own is not). Faces already
+    marked as openings are left out.
+
+    Returns {surface: is a window}: a window when none of its faces
+    reaches down to the bottom of the wall faces round it (a door does).
+    """
+    status: dict[str, bool] = {}
+    reaches: dict[str, bool] = {}
+    for group in groups:
+        members = [i for i in group if not opening[i]]
+        surfaces = {polygons[i].surface for i in members}
+        if abs(float(polygons[group[0]].normal[2])) >= VERTICAL_Z or len(surfaces) < 2:
+            for i in members:
+                status[polygons[i].surface] = False
+            continue
+        frame = PlaneFrame.along_longest_edge(polygons[members[0]].vertices,
+                                              polygons[members[0]].normal, tol)
+        regions = [repair.region_2d(polygons[i].vertices, frame) for i in members]
+        tree = shapely.STRtree(regions)
+        for k, i in enumerate(members):
+            surface = polygons[i].surface
+            if status.get(surface) is False:
+                continue
+            region = regions[k]
+            hosts = [int(j) for j in tree.query(region)
+                     if polygons[members[int(j)]].surface != surface]
+            inset = False
+            if hosts and region.area > 0:
+                cover = shapely.union_all([regions[j] for j in hosts])
+                outside = region.difference(cover).area
+                shared = [j for j in hosts if regions[j].intersection(region).area
+                          > tol * region.length]
+                host_area = max((regions[j].area for j in shared), default=0.0)
+                inset = (outside <= tol * region.length
+                         and region.area <= INSET_MAX_SHARE * host_area)
+                if inset:
+                    bottom = min(float(polygons[members[j]].vertices[:, 2].min())
+                                 for j in shared)
+                    low = float(polygons[i].vertices[:, 2].min()) <= bottom + tol
+                    reaches[surface] = reaches.get(surface, False) or low
+            status[surface] = inset and status.get(surface, True)
+    return {s: not reaches.get(s, False) for s, inset in status.items() if inset}
+
+
+def is_glazing(p: poly.Polygon) -> bool:
+    """Whether an opening is glazing by name or colour (GLAZING_LAYERS,
+    GLAZING_ACI, GLAZING_NAMES), not a door or an empty opening."""
+    name_layer, colour = parse_surface_name(p.surface)
+    layer = p.source.get("layer", name_layer)
+    if (repair.matches(layer, GLAZING_LAYERS) or repair.matches(name_layer, GLAZING_LAYERS)
+            or (colour is not None and colour.aci in GLAZING_ACI)):
+        return True
+    return any(repair.matches(name, GLAZING_NAMES) and not repair.matches(name, ["*door*"])
+               for name in (layer, p.surface))
 
 
 def projected(v: np.ndarray, plane: poly.Polygon) -> np.ndarray:
@@ -176,7 +259,8 @@ def cut_openings(pf: poly.PolyFile, keep: bool = False, layers: list[str] | None
                  acis: list[int] | None = None, surfaces: list[str] | None = None,
                  defaults: bool = True, tolerance: float = 1e-6,
                  provenance: list | None = None,
-                 setback: float = DEFAULT_SETBACK_M) -> repair.Repair:
+                 setback: float = DEFAULT_SETBACK_M, insets: bool = True,
+                 glass: str = "keep") -> repair.Repair:
     """The polygons of pf with every opening cut out of its walls.
 
     keep : keep the faces of openings on their wall (set-back openings are
@@ -185,6 +269,12 @@ def cut_openings(pf: poly.PolyFile, keep: bool = False, layers: list[str] | None
            DEFAULT_ACI and the name heuristics DEFAULT_NAMES unless
            defaults is False
     setback : how far, in metres, an opening may lie from its wall
+    insets : also take the surfaces whose faces are all insets in walls of
+           other surfaces (`inset_surfaces`) as openings (a default: not
+           without defaults)
+    glass : "keep" (glazing openings, `is_glazing` or inset windows, stay
+           as their own surface when their wall is cut, as with keep) or
+           "hole" (they are removed like doors unless keep)
     The result's notes give the openings found, on their wall, set back,
     unhosted, and the reveal faces added.
     """
@@ -202,12 +292,21 @@ def cut_openings(pf: poly.PolyFile, keep: bool = False, layers: list[str] | None
         if key not in verdicts:
             verdicts[key] = is_opening(p, layers, acis, surfaces, names)
         opening.append(verdicts[key])
+    groups = repair.plane_groups([p.vertices for p in polygons],
+                                 [p.normal for p in polygons], tol)
+    insetted = inset_surfaces(polygons, opening, groups, tol) if insets and defaults else {}
+    by_inset = sorted(insetted)
+    glazing = [False] * len(polygons)
+    if glass == "keep":
+        glazing = [(o and is_glazing(p)) or insetted.get(p.surface, False)
+                   for o, p in zip(opening, polygons)]
+    if by_inset:
+        opening = [o or p.surface in insetted for o, p in zip(opening, polygons)]
     # Find the hosts of each opening among the polygons of its plane: the
     # cutters of each host are (opening, outline) pairs
     cutters: dict[int, list[tuple[int, np.ndarray]]] = {}
     hosted: set[int] = set()
-    groups = repair.plane_groups([p.vertices for p in polygons],
-                                 [p.normal for p in polygons], tol)
+    in_hole: set[int] = set()   # glazing already standing in a hole of its wall
     for group in groups:
         inside = [i for i in group if opening[i]]
         others = np.array([i for i in group if not opening[i]], dtype=np.intp)
@@ -222,8 +321,13 @@ def cut_openings(pf: poly.PolyFile, keep: bool = False, layers: list[str] | None
                 if repair.overlap(polygons[o].vertices, polygons[h].vertices, frame, tol):
                     cutters.setdefault(h, []).append((o, polygons[o].vertices))
                     hosted.add(o)
+            if glazing[o] and o not in hosted and len(near):
+                pane = repair.region_2d(polygons[o].vertices, frame)
+                if any(pane.distance(repair.region_2d(polygons[h].vertices, frame)) <= tol
+                       for h in near.tolist()):
+                    in_hole.add(o)
     # Then the walls of the others, set back from them
-    set_back, reveals, twins = _set_back(pf, opening, hosted, groups, setback, tol)
+    set_back, reveals, twins = _set_back(pf, opening, hosted | in_hole, groups, setback, tol)
     for o, faces in set_back.items():
         if o not in twins:
             for face in faces:
@@ -243,10 +347,10 @@ def cut_openings(pf: poly.PolyFile, keep: bool = False, layers: list[str] | None
             pieces.extend(reveals.get(i, []))
             changes.append(repair.Change(SET_BACK, [p.id], _set_back_detail(
                 pf, set_back[i], len(reveals.get(i, [])), twins.get(i))))
-        elif opening[i] and i in hosted and not keep:
+        elif opening[i] and i in hosted and not keep and not glazing[i]:
             changes.append(repair.Change(OPENING_REMOVED, [p.id], p.surface))
         else:
-            if opening[i] and i not in hosted and not keep:
+            if opening[i] and i not in hosted and not keep and i not in in_hole:
                 changes.append(repair.Change(NO_HOST, [p.id], p.surface))
             pieces.append(repair.unchanged(p))
     result = repair.finish(pf, pieces, changes, provenance or pf.provenance)
@@ -255,6 +359,15 @@ def cut_openings(pf: poly.PolyFile, keep: bool = False, layers: list[str] | None
         f"openings found {found}: on their wall {len(hosted)}, set back and projected "
         f"{len(set_back)}, unhosted {found - len(hosted) - len(set_back)}; reveal faces "
         f"added {sum(len(r) for r in reveals.values())}")
+    kept_glass = sum(1 for i in hosted if glazing[i])
+    if kept_glass:
+        result.notes.append(f"glazing kept as its own surface in its cut wall: {kept_glass} "
+                            "faces (--glass hole removes them)")
+    if by_inset:
+        result.notes.append(
+            "openings by how they lie (every face an inset in a wall of another surface; "
+            f"--no-insets to refuse): {len(by_inset)} surfaces: " + ", ".join(
+                f"{s} ({'window' if insetted[s] else 'door'})" for s in by_inset))
     return result
 
 

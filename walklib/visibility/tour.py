@@ -23,7 +23,9 @@ voids above ceilings) are walked through or never entered.
 
 Standing. Each cell is sampled on a grid of about `Walker.grid`. A sample
 stands on the first upward-facing opaque polygon (normal within FLOOR_SLOPE
-of vertical) below the cell's top, when the eye, `Walker.eye_height` above
+of vertical; facing either way in a model whose lowest floors face down,
+as exports that draw every surface facing out of its zone do:
+`floors_face_down`) below the cell's top, when the eye, `Walker.eye_height` above
 it, is inside the cell, nothing lies within `Walker.headroom` above the
 floor, and nothing within `Walker.clearance` around the eye or the knee
 (twice `Walker.step` above the floor).
@@ -91,6 +93,7 @@ from walklib.geom.sets import DisjointSets
 
 OPEN_FRACTION = 0.5                  # a portal piece this much of its face joins its cells
 FLOOR_SLOPE = math.radians(30.0)     # the steepest polygon that is still a floor
+FLOOR_BAND_M = 0.5                   # the lowest floors: this far above the lowest
 FLOOR_SAMPLE_M = 0.2                 # floor checked this often along a walk
 KEY_SPACING_M = 0.5                  # the longest walk between two keys
 CORNER_M = 0.5                       # a corner of the way is rounded over this much each side
@@ -154,6 +157,8 @@ class Tour:
     order    : the ids of the rooms visited, in the order of the stops
     skipped  : the ids of the rooms that cannot be walked to from the start
     doorways : (3,) middle of each doorway crossed, in the order crossed
+    floors_face_down : whether the model's floors were found drawn facing
+               down (`floors_face_down`)
     length   : metres walked
     counts   : informative counts (standing samples, walk edges, doorways,
                doorways that cannot be walked through, closed openings)
@@ -166,6 +171,7 @@ class Tour:
     doorways: list[np.ndarray]
     length: float
     counts: dict = field(default_factory=dict)
+    floors_face_down: bool = False
 
 
 class TourError(ValueError):
@@ -173,6 +179,38 @@ class TourError(ValueError):
 
 
 # ---------------------------------------------------------------- the building
+
+def floors_face_down(polygons: list[poly.Polygon], normal: np.ndarray, mpu: float) -> bool:
+    """Whether the model draws its floors facing down, out of their rooms.
+
+    Energy-model exports (EnergyPlus, ESP-r) draw every surface facing out
+    of its zone, so a floor faces down. The lowest floors tell: of the
+    floor-like (within FLOOR_SLOPE of horizontal) polygons whose lowest
+    vertex lies within FLOOR_BAND_M of the lowest such vertex, more area
+    facing down than up. Such a model stands on horizontal polygons facing
+    either way (after repair a floor between two storeys is drawn once,
+    as the floor above or as the ceiling below).
+    """
+    up = down = 0.0
+    low = []
+    for p in polygons:
+        nz = normal[p.id, 2]
+        if abs(nz) >= math.cos(FLOOR_SLOPE):
+            low.append((float(p.vertices[:, 2].min()), nz, p))
+    if not low:
+        return False
+    bottom = min(z for z, _, _ in low)
+    band = FLOOR_BAND_M / mpu
+    for z, nz, p in low:
+        if z <= bottom + band:
+            a = float(np.linalg.norm(np.cross(p.vertices[1:-1] - p.vertices[0],
+                                              p.vertices[2:] - p.vertices[0]).sum(axis=0))) / 2
+            if nz > 0:
+                up += a
+            else:
+                down += a
+    return down > up
+
 
 class Building:
     """The model as a walker meets it: cell boxes, opaque polygons and floors.
@@ -202,7 +240,10 @@ class Building:
         for p in kept:
             self.normal[p.id] = p.normal / np.linalg.norm(p.normal)
             self.point[p.id] = p.vertices[0]
-        self.is_floor = self.normal[:, 2] >= math.cos(FLOOR_SLOPE)
+        self.floors_face_out = floors_face_down(kept, self.normal, self.mpu)
+        up = self.normal[:, 2] >= math.cos(FLOOR_SLOPE)
+        self.is_floor = (up | (self.normal[:, 2] <= -math.cos(FLOOR_SLOPE))
+                         if self.floors_face_out else up)
 
     def clear(self, origins: np.ndarray, vectors: np.ndarray) -> np.ndarray:
         """(n,) bool: no opaque polygon on origin + t vector, 0 < t < 1."""
@@ -829,7 +870,7 @@ def plan(part: partition.Partition, cf: cell.CellFile, pf: poly.PolyFile, opaque
     group, openings, closed = rooms_and_doors(b, cf)
     stands = standing(b)
     if not len(stands.eye):
-        raise TourError("nowhere to stand: no upward-facing opaque polygon with "
+        raise TourError("nowhere to stand: no floor-like opaque polygon with "
                         f"{walker.headroom:g} m of headroom inside a cell")
     doors, blocked = doorways(b, openings)
     graph = Graph(b, stands, doors, group)
@@ -882,4 +923,5 @@ def plan(part: partition.Partition, cf: cell.CellFile, pf: poly.PolyFile, opaque
     counts = {"standing samples": len(stands.eye), "walk edges": graph.n_edges,
               "doorways": len(doors), "doorways not walkable": blocked,
               "closed openings": closed}
-    return Tour(keys.events(), rooms, order, skipped, crossed, length * b.mpu, counts)
+    return Tour(keys.events(), rooms, order, skipped, crossed, length * b.mpu, counts,
+                b.floors_face_out)
