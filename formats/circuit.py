@@ -11,8 +11,11 @@ from dataclasses import dataclass, field
 from formats import jsonl
 
 FORMAT = "walkthrough.circuit"
-VERSION = "1.0"
+VERSION = "1.1"    # 1.1: a photometric emitter's length_axis (1.0 files read as before)
 MAJOR = 1
+
+# How far from unit length, and from square to its direction, a length_axis may be
+AXIS_TOLERANCE = 1e-6
 
 
 @dataclass
@@ -38,6 +41,9 @@ class Emitter:
     direction : (3,) float, unit, world (spot, distant, sun: the way sunlight travels;
                 a point or a sky may have one)
     color     : (3,) float, 0..1
+    length_axis : (3,) float, unit, world, across the direction (point, spot): where
+                a photometric table's 0 degree horizontal angle points (None: the
+                world axis least aligned with the direction)
     """
 
     id: int
@@ -52,11 +58,12 @@ class Emitter:
     position: list[float] | None = None
     direction: list[float] | None = None
     side: str = "front"
+    length_axis: list[float] | None = None
 
     def record(self) -> dict:
         r = {"kind": "emitter", "id": self.id, "circuit": self.circuit, "type": self.type,
              "fixture": self.fixture, "fixture_type": self.fixture_type}
-        for key in ("polygons", "position", "direction"):
+        for key in ("polygons", "position", "direction", "length_axis"):
             value = getattr(self, key)
             if value is not None:
                 r[key] = value
@@ -115,9 +122,26 @@ def read(source, name: str | None = None) -> CircuitFile:
             if r["circuit"] >= len(circuits):
                 raise jsonl.FormatError(path, ln.number, "circuit",
                                         f"circuit id {r['circuit']} is not declared")
+            if "length_axis" in r:
+                _check_length_axis(r, path, ln.number)
             emitters.append(Emitter(**r))
     return CircuitFile(header["units"], circuits, emitters, header["provenance"],
                        header.get("counts", {}))
+
+
+def _check_length_axis(r: dict, path: str, number: int) -> None:
+    """A length_axis is a unit vector square to its emitter's direction (the nadir
+    where it has none)."""
+    axis = r["length_axis"]
+    aim = r.get("direction") or [0.0, 0.0, -1.0]
+    size = sum(x * x for x in axis) ** 0.5
+    aim_size = sum(x * x for x in aim) ** 0.5
+    if abs(size - 1.0) > AXIS_TOLERANCE:
+        raise jsonl.FormatError(path, number, "length_axis", "is not a unit vector")
+    if aim_size == 0.0 or abs(sum(a * b for a, b in zip(axis, aim))) > \
+            AXIS_TOLERANCE * aim_size:
+        raise jsonl.FormatError(path, number, "length_axis",
+                                "is not square to the emitter's direction")
 
 
 def summary(cf: CircuitFile) -> list[str]:

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from formats import jsonl, named
 
 FORMAT = "walkthrough.lum"
-VERSION = "1.0"
+VERSION = "1.1"    # 1.1: a photometric type may leave its lumens to its file
 MAJOR = 1
 
 TYPE_KEYS = ("kind", "type", "lumens", "color", "distribution")
@@ -27,7 +27,8 @@ CIRCUIT_KEYS = ("kind", "name", "level", "label")
 class LumFile:
     """A schedule; `directory` is where its photometric files are looked up.
 
-    types      : type name -> its record (lumens, color, distribution)
+    types      : type name -> its record (lumens, color, distribution; a photometric
+                 type without lumens sends its file's flux)
     assigns    : assign records in file order (first match wins)
     circuits   : circuit name -> its record (level, label)
     type_lines : type name -> the line of its record (for messages)
@@ -122,7 +123,8 @@ def summary(lf: LumFile) -> list[str]:
              f"circuits: {len(lf.circuits)}"]
     for t in lf.types.values():
         dist = t["distribution"]
-        lines.append(f"  type {t['type']}: {t['lumens']:g} lm, {dist['kind']}"
+        flux = f"{t['lumens']:g} lm" if "lumens" in t else "the file's lumens"
+        lines.append(f"  type {t['type']}: {flux}, {dist['kind']}"
                      + (f" {dist['file']}" if "file" in dist else ""))
     for c in lf.circuits.values():
         lines.append(f"  circuit {c['name']}: level {c['level']:g}"

@@ -2,7 +2,7 @@
 
 Three luminous intensity distributions, each a function of the direction
 d = (dL, dW, dN) in the luminaire's frame (walklib/lighting/photometry.py:
-N the photometric axis, L the 0 degree horizontal angle, W = N x L), with
+N the photometric axis, L the 0 degree horizontal angle, W = L x N), with
 peak intensity I0:
 
 - `lambertian`: I = I0 max(0, dN); flux pi I0;

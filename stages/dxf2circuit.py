@@ -26,7 +26,9 @@ DESCRIPTION
       and whose surface the .sc marks as an emitter (by default layers
       *LENS* and E-LITE-EMIT*) form one area emitter (for a type with a
       photometric file, a point emitter 1 mm out from their centroid,
-      aiming along the insert's -Z, that sends the file's distribution);
+      aiming along the insert's -Z, that sends the file's distribution
+      with its 0 degree horizontal angle along the insert's X: the
+      .circuit's length_axis);
     - each LIGHT entity of its block (point or spot) is a point or spot
       emitter, placed in the world by the insert;
     - a fixture with neither is a point emitter at the insert's origin
@@ -141,7 +143,12 @@ DESCRIPTION
     the summary gives both per type, and a type whose table gives more
     than its lamps (LM-63) or differs from its luminaire flux (EULUMDAT)
     by more than --flux-tolerance is refused. The type's lumens set what
-    the emitter sends; the table gives its shape.
+    the emitter sends and the table its shape; a type that gives no lumens
+    sends the file's own flux (the table's candela times the multiplier,
+    as for absolute photometry, times an LM-63 file's ballast factor and
+    ballast-lamp factor: schemas/ies.md says the precedence). The table
+    turns with the fixture insert: an insert rotated about its Z (or
+    placed by its extrusion) turns the C0 plane with it.
 
 OPTIONS
 
@@ -167,7 +174,7 @@ import math
 
 from formats import circuit, lum, poly, sc
 from walklib import cli
-from walklib.dxf import dxfscene
+from walklib.dxf import cache as dxfcache, dxfscene
 from walklib.lighting import daylight, luminaires
 from walklib.lighting.fixtures import FLUX_TOLERANCE, Lighting, find_circuits, read_ies_types
 
@@ -231,7 +238,8 @@ def _work(args, msgs: cli.Messages):
                              "--work-plane not negative", cli.EXIT_USAGE)
     inputs = [cli.read_input(args.dxf), cli.read_input(args.poly), cli.read_input(args.sc)]
     lum_in = cli.read_input(args.schedule) if args.schedule else None
-    doc = dxfscene.open_dxf(args.dxf, msgs, args.max_faces)
+    doc = dxfscene.open_dxf(args.dxf, msgs, args.max_faces,
+                            cache=dxfcache.folder_for(args.output))
     pf = cli.read_format(poly, inputs[1])
     scf = cli.read_format(sc, inputs[2])
     schedule = cli.read_format(lum, lum_in) if lum_in else None

@@ -157,7 +157,7 @@ TEXT_EXAMPLES = {
          "opaque": True, "rule": "lens"},
     ],
     "walkthrough.circuit": [
-        {"format": "walkthrough.circuit", "version": "1.0", "units": "m",
+        {"format": "walkthrough.circuit", "version": "1.1", "units": "m",
          "meters_per_unit": 1.0, "provenance": PROV},
         {"kind": "circuit", "id": 0, "name": "C01", "label": "Corridor", "level": 1.0},
         {"kind": "circuit", "id": 1, "name": "C02", "label": "", "level": 0.5},
@@ -167,6 +167,10 @@ TEXT_EXAMPLES = {
         {"kind": "emitter", "id": 1, "circuit": 1, "type": "spot", "fixture": "2D",
          "fixture_type": "spot", "position": [1.0, 2.0, 2.5], "direction": [0.0, 0.0, -1.0],
          "lumens": 800.0, "color": [1.0, 1.0, 1.0],
+         "distribution": {"kind": "spot", "hotspot": 30.0, "falloff": 45.0, "exponent": 1.0}},
+        {"kind": "emitter", "id": 2, "circuit": 1, "type": "spot", "fixture": "2E",
+         "fixture_type": "spot", "position": [1.0, 3.0, 2.5], "direction": [0.0, 0.0, -1.0],
+         "length_axis": [0.0, 1.0, 0.0], "lumens": 800.0, "color": [1.0, 1.0, 1.0],
          "distribution": {"kind": "spot", "hotspot": 30.0, "falloff": 45.0, "exponent": 1.0}},
     ],
     "walkthrough.template": [
@@ -180,7 +184,7 @@ TEXT_EXAMPLES = {
          "vertices": [[0.0, 0.0, 0.0], [0.0, 1.0, 0.0]]},
     ],
     "walkthrough.lum": [
-        {"format": "walkthrough.lum", "version": "1.0", "provenance": []},
+        {"format": "walkthrough.lum", "version": "1.1", "provenance": []},
         {"kind": "type", "type": "2x4-troffer", "lumens": 3200.0,
          "color": [1.0, 0.94, 0.86], "distribution": {"kind": "diffuse"}},
         {"kind": "type", "type": "spot", "lumens": 800.0, "color": [1.0, 1.0, 1.0],

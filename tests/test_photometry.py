@@ -450,3 +450,283 @@ def test_a_photometry_root_lets_the_schedule_reach_another_folder(tmp_path):
     status, cf = _dxf2circuit(tmp_path, tmp_path / "lum", "../shared/down.ies",
                               "--photometry-root", str(shared))
     assert status == 0 and cf.emitters[0].distribution["file"] == "../shared/down.ies"
+
+
+# ---------------------------------------------------------------- the insert's orientation
+
+LUM_HEAD_11 = '{"format":"walkthrough.lum","version":"1.1","provenance":[]}\n'
+
+
+def throw(dl, dw, dn):            # no symmetry: towards +L, and less so towards +W
+    return np.maximum(0.0, dn) * (1.0 + 0.8 * dl + 0.4 * dw)
+
+
+throw.flux_per_peak = np.pi
+THROW_C = sp.ies_text(throw, "C", horizontal=np.arange(0.0, 360.01, 5.0),
+                      vertical=np.arange(0.0, 90.01, 2.5))
+
+
+def _fixture_model(tmp_path, rotation=0.0, extrusion=(0.0, 0.0, 1.0), insert=(2, 2, 3),
+                   lens=True):
+    """A 4 m floor and one fixture INSERT of type 'down' (a lens, or nothing) turned by
+    `rotation` degrees about its Z, its Z along `extrusion`: (dxf, poly, sc) paths."""
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    doc = ezdxf.new()
+    doc.header["$INSUNITS"] = 6
+    blk = doc.blocks.new("DOWN")
+    if lens:
+        blk.add_3dface([(-0.2, -0.1, 0), (-0.2, 0.1, 0), (0.2, 0.1, 0), (0.2, -0.1, 0)],
+                       dxfattribs={"layer": "E-LITE-LENS"})
+    msp = doc.modelspace()
+    ref = msp.add_blockref("DOWN", insert, dxfattribs={"rotation": rotation,
+                                                       "extrusion": extrusion})
+    ref.add_attrib("CIRCUIT", "C01")
+    ref.add_attrib("TYPE", "down")
+    msp.add_3dface([(0, 0, 0), (4, 0, 0), (4, 4, 0), (0, 4, 0)], dxfattribs={"layer": "A-FLOR"})
+    names = [str(tmp_path / f"m.{k}") for k in ("dxf", "poly", "sc")]
+    doc.saveas(names[0])
+    assert dxf2poly.main(["-q", names[0], "-o", names[1]]) == 0
+    assert dxf2sc.main(["-q", names[0], names[1], "-o", names[2]]) == 0
+    return names, ref.matrix44()
+
+
+def _schedule(folder, file_name, text, lumens=None):
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / file_name).write_text(text, newline="")
+    flux = "" if lumens is None else f'"lumens":{lumens},'
+    (folder / "m.lum").write_text(LUM_HEAD_11 + f'{{"kind":"type","type":"down",{flux}'
+                                  '"color":[1,1,1],"distribution":{"kind":"ies","file":'
+                                  f'"{file_name}"}}}}\n')
+    return str(folder / "m.lum")
+
+
+def _circuit_of(tmp_path, names, schedule):
+    out = str(tmp_path / "m.circuit")
+    assert dxf2circuit.main(["-q", *names, "--schedule", schedule, "-o", out]) == 0
+    return circuit.read(out)
+
+
+def _floor_light(names, cf, rays=5e5):
+    """Radiosity's irradiance on the floor patches (lx), their corner points, the floor's
+    polygon: the model as dxf2circuit wrote its .circuit."""
+    pf, scf = poly.read(names[1]), sc.read(names[2])
+    pfile, _ = patches.radiosity(pf, scf, cf, patch_size=1.0, rays=rays)
+    floor = next(p for p in pfile.polygons if np.allclose(np.asarray(p.vertices)[:, 2], 0.0))
+    rho = scf.by_name()[next(p.surface for p in pf.polygons
+                             if p.id == floor.polygon)].reflectance[1]
+    corners = [np.asarray(floor.vertices)[ids] for ids in floor.patches]
+    return floor.radiosity["front"][:, 0, 1] / rho, corners
+
+
+def _table_light(table, corners, position, c0, scale):
+    """I(C, gamma) cos / r^2 over each patch, from the table itself: gamma from the
+    nadir, C about it from the horizontal c0 towards c0 x N (N the nadir):
+    counterclockwise seen from above, as LM-63 measures type C angles."""
+    c0 = np.asarray(c0, dtype=np.float64)
+    w = np.cross(c0, [0.0, 0.0, -1.0])
+    s = (np.arange(16) + 0.5) / 16
+    a, b = (m.ravel()[:, None] for m in np.meshgrid(s, s, indexing="ij"))
+    out = []
+    for q in corners:
+        pts = (1 - a) * (1 - b) * q[0] + a * (1 - b) * q[1] + a * b * q[2] + (1 - a) * b * q[3]
+        to = pts - np.asarray(position)
+        r2 = np.einsum("ij,ij->i", to, to)
+        d = to / np.sqrt(r2)[:, None]
+        gamma = np.degrees(np.arccos(-d[:, 2]))
+        c = np.degrees(np.arctan2(d @ w, d @ c0))
+        out.append((scale * photometry.intensity(gamma, c, table) * -d[:, 2] / r2).mean())
+    return np.array(out)
+
+
+def test_an_insert_turned_about_its_aim_turns_the_light_pattern(tmp_path):
+    """An asymmetric type C luminaire on an insert rotated 90 degrees about Z: its C0
+    plane follows the insert's X to +Y, and radiosity's direct light on the floor is
+    the table's I(C, gamma) cos / r^2 at the turned angles, the unturned pattern turned."""
+    schedule = _schedule(tmp_path / "lum", "throw.ies", THROW_C, lumens=1000.0)
+    table = table_of(THROW_C)
+    got = {}
+    for rotation in (0.0, 90.0):
+        names, _ = _fixture_model(tmp_path / f"r{rotation:g}", rotation)
+        cf = _circuit_of(tmp_path / f"r{rotation:g}", names, schedule)
+        (e,) = cf.emitters
+        assert e.direction == [0.0, 0.0, -1.0] and e.position == pytest.approx([2, 2, 2.999])
+        c0 = [1.0, 0.0, 0.0] if rotation == 0.0 else [0.0, 1.0, 0.0]
+        assert e.length_axis == pytest.approx(c0, abs=1e-12)
+        light, corners = _floor_light(names, cf)
+        want = _table_light(table, corners, e.position, c0, 1000.0 / photometry.flux(table))
+        lit = want > 0.2 * want.max()
+        assert lit.sum() >= 8
+        assert np.abs(light[lit] / want[lit] - 1.0).max() < 0.01, light[lit] / want[lit]
+        centres = np.array([q.mean(axis=0) for q in corners])
+        got[rotation] = (light, centres)
+    # The turned insert's floor is the unturned one's turned a quarter about the lamp
+    light0, centres0 = got[0.0]
+    light90, centres90 = got[90.0]
+    turned = (centres0 - [2.0, 2.0, 0.0]) @ np.array([[0, 1, 0], [-1, 0, 0], [0, 0, 1.0]])
+    match = [int(np.argmin(np.linalg.norm(centres90 - [2.0, 2.0, 0.0] - t, axis=1)))
+             for t in turned]
+    assert np.linalg.norm(centres90[match] - [2.0, 2.0, 0.0] - turned, axis=1).max() < 1e-9
+    lit = light0 > 0.2 * light0.max()
+    assert np.abs(light90[match][lit] / light0[lit] - 1.0).max() < 0.02
+    # ... and not the unturned pattern: the light goes to +Y, not to +X
+    assert np.abs(light90[lit] / light0[lit] - 1.0).max() > 0.3
+    north = light90[centres90[:, 1] > 2.0].sum()
+    assert north > 1.5 * light90[centres90[:, 1] < 2.0].sum()
+
+
+@pytest.mark.parametrize("rotation, extrusion", [
+    (30.0, (0.0, 0.0, 1.0)), (-90.0, (0.0, 0.0, 1.0)), (0.0, (0.0, 0.0, -1.0)),
+    (45.0, (1.0, 0.0, 0.0)), (120.0, (0.3, -0.5, 0.8))])
+def test_the_length_axis_is_the_inserts_x_in_the_world(tmp_path, rotation, extrusion):
+    """Rotation and extrusion (the insert's OCS) place the table: N along the insert's
+    -Z, the C0 plane along its X, as ezdxf places the block."""
+    schedule = _schedule(tmp_path / "lum", "throw.ies", THROW_C, lumens=1000.0)
+    for lens in (True, False):
+        names, m = _fixture_model(tmp_path / f"m{lens}", rotation, extrusion, lens=lens)
+        (e,) = _circuit_of(tmp_path / f"m{lens}", names, schedule).emitters
+        ux, uz = np.array(m.ux), np.array(m.uz)
+        assert e.direction == pytest.approx(-uz / np.linalg.norm(uz), abs=1e-12)
+        assert e.length_axis == pytest.approx(ux / np.linalg.norm(ux), abs=1e-12)
+        # Sampled rays follow it: the table's +L throw goes along the insert's X
+        d, w = emitters.directions(e, 20000, np.random.default_rng(1))
+        along_x = (w * (d @ ux)).sum() / np.linalg.norm(ux)
+        # (the mean of dL under I = dN (1 + 0.8 dL + 0.4 dW): 0.8 (pi / 4) / pi)
+        assert along_x == pytest.approx(0.2, rel=0.03)
+
+
+def test_a_length_axis_is_read_written_and_checked():
+    cf = circuit.CircuitFile("m", [circuit.Circuit(0, "C01", "", 1.0)], [
+        circuit.Emitter(0, 0, "point", "F", "", 1.0, [1, 1, 1], {"kind": "diffuse"},
+                        position=[0.0, 0.0, 1.0], direction=[0.0, 0.0, -1.0],
+                        length_axis=[0.0, 1.0, 0.0])])
+    data = circuit.dumps(cf)
+    assert b'"version":"1.1"' in data and b'"length_axis":[0.0,1.0,0.0]' in data
+    assert circuit.read(data, "x.circuit").emitters[0].length_axis == [0.0, 1.0, 0.0]
+    # A 1.0 file (no length_axis) still reads, with the old frame
+    old = data.replace(b'"version":"1.1"', b'"version":"1.0"').replace(
+        b',"length_axis":[0.0,1.0,0.0]', b"")
+    (e,) = circuit.read(old, "x.circuit").emitters
+    assert e.length_axis is None and photometry.emitter_frame(e)[0].tolist() == [1, 0, 0]
+    for bad, why in ((b"[0.0,0.0,1.0]", "not square"), (b"[0.0,2.0,0.0]", "not a unit vector")):
+        with pytest.raises(jsonl.FormatError) as exc:
+            circuit.read(data.replace(b"[0.0,1.0,0.0]", bad), "x.circuit")
+        assert str(exc.value).startswith("x.circuit:3: field 'length_axis'") and \
+            why in str(exc.value)
+
+
+# ---------------------------------------------------------------- the file's own flux
+
+def test_absolute_photometry_and_ballast_factors_set_the_flux(tmp_path, capsys):
+    """A type with no lumens sends its file's: absolute photometry's candela as they
+    stand, times the ballast factor (and the 1995 ballast-lamp factor)."""
+    names, _ = _fixture_model(tmp_path, 90.0)
+    absolute = sp.ies_text(throw, "C", horizontal=np.arange(0.0, 360.01, 5.0),
+                           multiplier=2.5).replace("\n1.0 1.0 20\n", "\n0.9 1.0 20\n")
+    table = table_of(absolute)
+    assert table["lumens_per_lamp"] == -1 and table["multiplier"] == 2.5
+    assert photometry.flux(table) == pytest.approx(1000.0, rel=3e-3)
+    cf = _circuit_of(tmp_path, names, _schedule(tmp_path / "lum", "abs.ies", absolute))
+    (e,) = cf.emitters
+    assert e.lumens == pytest.approx(0.9 * photometry.flux(table), rel=1e-12)
+    # Radiosity's floor gets the file's candela times 0.9, no rescaling
+    light, corners = _floor_light(names, cf)
+    want = _table_light(table, corners, e.position, [0.0, 1.0, 0.0], 0.9)
+    lit = want > 0.2 * want.max()
+    assert np.abs(light[lit] / want[lit] - 1.0).max() < 0.01, light[lit] / want[lit]
+    # Relative photometry (LM-63-1995): the table's luminaire x BF x BLPF
+    relative = sp.ies_text(sp.lambertian, efficiency=0.8, multiplier=2.0,
+                           standard="IESNA:LM-63-1995").replace("\n1.0 1.0 20\n",
+                                                                "\n0.9 0.95 20\n")
+    cf = _circuit_of(tmp_path, names, _schedule(tmp_path / "rel", "rel.ies", relative))
+    assert cf.emitters[0].lumens == pytest.approx(0.9 * 0.95 * photometry.flux(
+        table_of(relative)), rel=1e-12)
+    assert photometry.flux(table_of(relative)) == pytest.approx(1000.0, rel=3e-3)
+    # With a TILT table the factor at the aim scales the file's flux too
+    tilted = relative.replace("TILT=NONE", "TILT=INCLUDE\n1\n2\n0 90\n0.8 0.4")
+    cf = _circuit_of(tmp_path, names, _schedule(tmp_path / "tlt", "tilt.ies", tilted))
+    assert cf.emitters[0].lumens == pytest.approx(0.8 * 0.9 * 0.95 * photometry.flux(
+        table_of(relative)), rel=1e-12)
+    # The schedule's lumens win where given: ballast and multiplier are reported only
+    cf = _circuit_of(tmp_path, names, _schedule(tmp_path / "set", "abs.ies", absolute, 1200))
+    assert cf.emitters[0].lumens == 1200.0
+    capsys.readouterr()
+    out = str(tmp_path / "m.circuit")
+    assert dxf2circuit.main([*names, "--schedule", str(tmp_path / "lum" / "m.lum"),
+                             "-o", out]) == 0
+    err = capsys.readouterr().err
+    assert "ballast factor 0.9" in err and "sends 899." in err and "the file's" in err
+    # A type that is not photometric must give its lumens
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "m.lum").write_text(
+        LUM_HEAD_11 + '{"kind":"type","type":"down","color":[1,1,1],'
+        '"distribution":{"kind":"diffuse"}}\n')
+    assert dxf2circuit.main([*names, "--schedule", str(tmp_path / "bad" / "m.lum"),
+                             "-o", out]) != 0
+    assert "m.lum:2" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------- the Mitsuba peer
+
+def test_mitsuba_lights_photometric_emitters_by_their_table():
+    """The reference scene sends a photometric emitter's table, turned by its
+    length_axis: with black surfaces its irradiance is the table's I cos / r^2, and in
+    a grey box the mean irradiance keeps the energy balance (Sumpner)."""
+    mitsuba_scene = pytest.importorskip("walklib.lighting.mitsuba_scene")
+    table = table_of(THROW_C)
+
+    def box(rho, length_axis):
+        s = 4.0
+        q = lambda *v: np.array(v, dtype=float)
+        faces = [q([0, 0, 0], [s, 0, 0], [s, s, 0], [0, s, 0]),
+                 q([0, 0, s], [0, s, s], [s, s, s], [s, 0, s]),
+                 q([0, 0, 0], [0, 0, s], [s, 0, s], [s, 0, 0]),
+                 q([0, s, 0], [s, s, 0], [s, s, s], [0, s, s]),
+                 q([0, 0, 0], [0, s, 0], [0, s, s], [0, 0, s]),
+                 q([s, 0, 0], [s, 0, s], [s, s, s], [s, s, 0])]
+        pf = poly.PolyFile("m", [poly.Polygon(i, "WALL", v, np.cross(v[1] - v[0], v[3] - v[0]))
+                                 for i, v in enumerate(faces)])
+        scf = sc.ScFile("m", [sc.Surface("WALL", [rho] * 3, [rho] * 3, rule="test")])
+        light = circuit.Emitter(0, 0, "point", "F", "", 1000.0, [1.0, 1.0, 1.0],
+                                {"kind": "ies", "candela": table}, position=[2.0, 2.0, 3.0],
+                                direction=[0.0, 0.0, -1.0], length_axis=length_axis)
+        return pf, scf, circuit.CircuitFile("m", [circuit.Circuit(0, "C01", "", 1.0)], [light])
+
+    x, y = np.meshgrid(np.linspace(0.25, 3.75, 8), np.linspace(0.25, 3.75, 8))
+    pts = np.stack([x.ravel(), y.ravel(), np.zeros(x.size)], axis=1)
+    up = np.tile([0.0, 0.0, 1.0], (len(pts), 1))
+    for k, axis in enumerate(np.eye(3)[:2]):
+        ref = mitsuba_scene.ReferenceScene(*box(0.0, axis.tolist()), 0)
+        assert not any("isotropic" in c for c in ref.counts)
+        got = ref.irradiance(pts, up, spp=2).irradiance[:, 1]
+        want = photometry.illuminance(table, 1000.0, [2.0, 2.0, 3.0], [0, 0, -1.0], pts,
+                                      [0, 0, 1.0], length_axis=axis)
+        assert got == pytest.approx(want, rel=2e-4, abs=1e-3)
+        # The table's +L throw lands where the length axis points
+        assert got[pts[:, k] > 2].sum() > 1.5 * got[pts[:, k] < 2].sum()
+    # Energy balance in a grey box: mean E over the inside = lumens / (area (1 - rho))
+    ref = mitsuba_scene.ReferenceScene(*box(0.5, [0.0, 1.0, 0.0]), 0)
+    rng = np.random.default_rng(3)
+    axis = rng.integers(0, 3, 400)
+    points = rng.uniform(0.0, 4.0, (400, 3))
+    high = rng.random(400) < 0.5
+    points[np.arange(400), axis] = np.where(high, 4.0, 0.0)
+    normals = np.zeros((400, 3))
+    normals[np.arange(400), axis] = np.where(high, -1.0, 1.0)
+    values = ref.irradiance(points, normals, spp=4, seed=5).irradiance[:, 1]
+    noise = values.std(ddof=1) / np.sqrt(len(values))
+    assert noise < 0.05 * values.mean()
+    assert abs(values.mean() - 1000.0 / (6 * 16.0 * 0.5)) < 4 * noise
+
+
+def test_type_c_horizontal_angles_run_counterclockwise_seen_from_above():
+    """LM-63-2002 measures type C horizontal angles counterclockwise (seen from
+    above): for a downlight whose length runs along +x, C90 points along +y, C270
+    along -y; aimed up, the same rule seen from above still holds for L and W."""
+    down = [0.0, 0.0, -1.0]
+    dirs = np.array([[1.0, 0.0, -1.0], [0.0, 1.0, -1.0], [-1.0, 0.0, -1.0], [0.0, -1.0, -1.0]])
+    dirs /= np.linalg.norm(dirs, axis=1)[:, None]
+    theta, phi = photometry.local_angles(dirs, down, [1.0, 0.0, 0.0])
+    np.testing.assert_allclose(theta, 45.0)
+    np.testing.assert_allclose(np.mod(phi, 360.0), [0.0, 90.0, 180.0, 270.0], atol=1e-9)
+    rows = photometry.frame(down, [0.0, 1.0, 0.0])
+    np.testing.assert_allclose(rows, [[0, 1, 0], [-1, 0, 0], [0, 0, -1]], atol=1e-15)

@@ -117,6 +117,8 @@ def render(cf: CircuitFile, tol: Tolerances) -> list[str]:
             where = (f"polygons {e.polygons}" if e.polygons is not None else
                      f"at {vec(e.position, d)}" if e.position is not None else "")
             aim = f" direction {vec(e.direction, d)}" if e.direction is not None else ""
+            if e.length_axis is not None:
+                aim += f" length axis {vec(e.length_axis, d)}"
             lines.append(f"  emitter {e.type} {e.fixture} ({e.fixture_type}): "
                          f"{num(e.lumens, d)} lm, colour {vec(e.color, d)}, "
                          f"{value(e.distribution, 60)} {where}{aim}"

@@ -15,7 +15,9 @@ luminance of what it sends is its luminous flux whatever its tint.
   candela table, read in the luminaire's frame by walklib/lighting/
   photometry.py (types A, B and C, their symmetries): the photometric axis
   along the emitter's direction (the nadir, -Z when none is given), the
-  0 degree horizontal angle along the world axis least aligned with it.
+  0 degree horizontal angle along its length_axis (the insert's X, so
+  that an insert turned about its aim turns the table with it; where it
+  has none, the world axis least aligned with the photometric axis).
   The table gives the shape; its scale is set so that the emitter sends
   its `lumens`. Their rays leave from the luminous opening the table
   gives (a rectangle or an ellipse across the axis, `origins`), a point
@@ -66,7 +68,8 @@ def directions(emitter, n: int, rng: np.random.Generator) -> tuple[np.ndarray, n
     kind = emitter.distribution.get("kind", "diffuse")
     axis = np.asarray(emitter.direction if emitter.direction is not None else [0, 0, -1.0],
                       dtype=np.float64)
-    world_from_light = axis_frame(axis)
+    world_from_light = (photometry.emitter_frame(emitter) if kind == "ies"
+                        else axis_frame(axis))
     cos_min = -1.0
     if kind == "spot" or (kind == "diffuse" and emitter.type == "spot"):
         cos_min = np.cos(np.radians(0.5 * emitter.distribution.get("falloff", 180.0)))
@@ -125,5 +128,5 @@ def origins(emitter, n: int, meters_per_unit: float):
         r = np.sqrt(u[:, 0])
         along = 0.5 * length * r * np.cos(2.0 * np.pi * u[:, 1])
         across = 0.5 * width * r * np.sin(2.0 * np.pi * u[:, 1])
-    rows = photometry.frame(emitter.direction)
+    rows = photometry.emitter_frame(emitter)
     return position + (along[:, None] * rows[0] + across[:, None] * rows[1]) / meters_per_unit

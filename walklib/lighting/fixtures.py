@@ -55,6 +55,7 @@ class Draft:
     position: list[float] | None = None
     direction: list[float] | None = None
     side: str = "front"
+    length_axis: list[float] | None = None
     in_fixture: bool = False
     generated: bool = False
 
@@ -110,13 +111,30 @@ def _assign_for(schedule: lum.LumFile | None, layer: str, block: str | None) -> 
     return None
 
 def _type_of(schedule, name: str, distributions: dict, msgs) -> dict:
-    """A schedule type (lumens, color, distribution), or the counted defaults."""
+    """A schedule type (lumens, color, distribution), or the counted defaults.
+
+    A photometric type whose record gives no lumens sends the file's own flux
+    (walklib/lighting/photometry.py's file_lumens: its candela as they stand,
+    times its ballast factors)."""
     if schedule is not None and name in schedule.types:
         t = schedule.types[name]
-        return {"lumens": float(t["lumens"]), "color": list(t["color"]),
-                "distribution": distributions.get(name, t["distribution"])}
+        distribution = distributions.get(name, t["distribution"])
+        if "lumens" in t:
+            lumens = float(t["lumens"])
+        elif "candela" in distribution:
+            lumens = photometry.file_lumens(distribution["candela"])[0]
+        else:
+            raise cli.StageError(f"type {name!r} gives no lumens and its photometric file "
+                                 "was not read")
+        return {"lumens": lumens, "color": list(t["color"]), "distribution": distribution}
     msgs.count("fixture types not in the schedule (1000 lm, white, diffuse)")
     return DEFAULT_TYPE
+
+def _length_axis(aim, world_from_block: np.ndarray | None) -> list[float] | None:
+    """A photometric emitter's length_axis: the insert's X (else its Y) in the world,
+    square to the aim (the world's X and Y outside inserts)."""
+    m = world_from_block if world_from_block is not None else np.eye(4)
+    return photometry.length_axis_across(aim, [m[0, :3], m[1, :3]])
 
 def _light_emitter(light, ctx, circuit_name, type_name, kind_of_type: dict,
                    fixture: str, order: int) -> Draft:
@@ -136,6 +154,8 @@ def _light_emitter(light, ctx, circuit_name, type_name, kind_of_type: dict,
         d.position = p_light.tolist()
     if kind != "point":
         d.direction = _unit(p_target - p_light) or [0.0, 0.0, -1.0]
+    if kind != "distant" and distribution["kind"] == "ies":
+        d.length_axis = _length_axis(d.direction or [0.0, 0.0, -1.0], m)
     return d
 
 def find_circuits(doc, pf: poly.PolyFile, scf: sc.ScFile, schedule: lum.LumFile | None,
@@ -186,7 +206,8 @@ def find_circuits(doc, pf: poly.PolyFile, scf: sc.ScFile, schedule: lum.LumFile 
                                 t["color"], t["distribution"], len(drafts),
                                 position=(np.asarray(_centroid(lens)) +
                                           out * np.asarray(aim)).tolist(),
-                                direction=aim))
+                                direction=aim,
+                                length_axis=_length_axis(aim, ctx.world_from_block)))
             continue
         drafts.append(Draft(circuit_name, "area", path, type_name, t["lumens"],
                             t["color"], t["distribution"], len(drafts),
@@ -217,10 +238,12 @@ def find_circuits(doc, pf: poly.PolyFile, scf: sc.ScFile, schedule: lum.LumFile 
     for path, (ctx, circuit_name, type_name, t) in fixtures.items():
         if path not in lit:
             m = ctx.world_from_block
+            aim = _unit(-m[2, :3]) or [0.0, 0.0, -1.0]
+            photometric = t["distribution"]["kind"] == "ies"
             drafts.append(Draft(circuit_name, "point", path, type_name, t["lumens"],
                                 t["color"], t["distribution"], len(drafts),
-                                position=m[3, :3].tolist(),
-                                direction=_unit(-m[2, :3]) or [0.0, 0.0, -1.0]))
+                                position=m[3, :3].tolist(), direction=aim,
+                                length_axis=_length_axis(aim, m) if photometric else None))
 
     # Share each fixture's lumens among its emitters
     per_fixture = Counter(d.fixture for d in drafts if d.fixture in fixtures)
@@ -411,7 +434,7 @@ def _number(drafts: list[Draft], schedule, units: str, msgs,
     ordered = sorted(drafts, key=lambda d: (ids[d.circuit], d.fixture, d.type, d.order))
     emitters = [circuit.Emitter(i, ids[d.circuit], d.type, d.fixture, d.fixture_type,
                                 d.lumens, list(d.color), d.distribution, d.polygons,
-                                d.position, d.direction, d.side)
+                                d.position, d.direction, d.side, d.length_axis)
                 for i, d in enumerate(ordered)]
     # Report circuits, emitters per circuit and lumens
     cf = circuit.CircuitFile(units, circuits, emitters, provenance)
@@ -466,14 +489,15 @@ def read_ies_types(schedule: lum.LumFile, inputs: list, msgs: cli.Messages | Non
         inputs.append(ies_in)
         inputs += [cli.Input(p, data) for p, data in folder.read_files[named_before:]]
         record = table.record()
-        _check_flux(name, file, record, tolerance, msgs)
+        _check_flux(name, file, record, tolerance, msgs, t.get("lumens"))
         out[name] = {"kind": "ies", "file": file, "sha256": ies_in.sha256, "candela": record}
     return out
 
 
-def _check_flux(name: str, file: str, record: dict, tolerance: float, msgs) -> None:
-    """Say how a type's table agrees with its file's declared flux; refuse beyond
-    `tolerance`."""
+def _check_flux(name: str, file: str, record: dict, tolerance: float, msgs,
+                scheduled: float | None = None) -> None:
+    """Say how a type's table agrees with its file's declared flux, and what its
+    emitters send (the schedule's lumens, else the file's); refuse beyond `tolerance`."""
     got, want, what, agrees = photometry.flux_check(record, tolerance)
     shape, _, length, width = photometry.opening(record)
     details = "" if shape == "point" else f", opening {shape} {length:.3g} x {width:.3g} m"
@@ -485,8 +509,13 @@ def _check_flux(name: str, file: str, record: dict, tolerance: float, msgs) -> N
         line = (f"{got:.6g} lm from the table, {want:.6g} lm declared ({what}), "
                 f"{100.0 * (got - want) / want:+.2f} %")
     if msgs is not None:
+        if scheduled is None:
+            sends, how = photometry.file_lumens(record)
+            sent = f"; sends {sends:.6g} lm, the file's ({how})"
+        else:
+            sent = f"; sends {scheduled:.6g} lm, the schedule's"
         msgs.info(f"photometry: type {name!r} ({file}, {photometry.describe(record)}{details}): "
-                  + line)
+                  + line + sent)
     if not agrees:
         why = ("the table and the declared flux differ" if photometry.is_eulumdat(record)
                else "the table gives more than its lamps")
@@ -500,7 +529,7 @@ def _apply_tilt(drafts: list[Draft], msgs) -> None:
     for d in drafts:
         table = d.distribution.get("candela") if d.distribution.get("kind") == "ies" else None
         if table and table.get("tilt"):
-            factor = photometry.tilt_factor(table, d.direction)
+            factor = photometry.tilt_factor(table, d.direction, d.length_axis)
             d.lumens *= factor
             factors.append(factor)
     if factors:

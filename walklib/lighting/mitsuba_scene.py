@@ -23,8 +23,16 @@ for one light circuit at level 1:
   (Mitsuba's falloff is linear in angle between them where radiosity's is
   a power of cosines; the exponent is not modelled), scaled so that the
   cone carries the emitter's lumens;
-  ies: Mitsuba has no photometric web: approximated by an isotropic point
-  light of the same lumens (counted);
+  ies (a photometric table, point or spot): Mitsuba 3 has no photometric
+  web, so a delta-position emitter of our own (`_photometric_class`, a
+  Python subclass of mi.Emitter) whose intensity towards each direction
+  is the table's, read by walklib/lighting/photometry.py in the emitter's
+  frame (its direction and length_axis), scaled to its lumens and colour
+  as radiosity scales it. It is sampled by next-event estimation (the
+  path integrator's emitter sampling and ours), which is all a delta
+  light takes; it cannot be hit, and it emits no rays of its own (no
+  light or particle tracing). Its luminous opening is a point here
+  (counted where the table has one: radiosity spreads its rays over it);
   distant: skipped (counted);
   sky and sun (walklib/lighting/daylight.py): the sky and its ground as the
   scene's environment, a 'constant' emitter where it is uniform over the
@@ -53,7 +61,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from formats import circuit, jsonl, poly, sc
-from walklib.lighting import daylight, emitters
+from walklib.lighting import daylight, emitters, photometry
 from walklib.geom.polygon import polygon_area
 from walklib.geom.triangulate import triangulate
 
@@ -120,6 +128,83 @@ def spot_flux_per_intensity(mi, beam_deg: float, cutoff_deg: float, steps: int =
     return float(2.0 * math.pi * np.sum(falloff * np.sin(theta)) * math.radians(cutoff_deg) / steps)
 
 
+_PHOTOMETRIC_CLASSES: dict = {}
+
+
+def _photometric_class(mi):
+    """The Mitsuba emitter class of a photometric point light (one per variant):
+    PhotometricLight(position (3,) local metres, frame (3, 3) rows L W N, table,
+    per_candela (3,) RGB power per candela of the table)."""
+    variant = mi.variant()
+    if variant in _PHOTOMETRIC_CLASSES:
+        return _PHOTOMETRIC_CLASSES[variant]
+
+    class PhotometricLight(mi.Emitter):
+        def __init__(self, position, frame, table, per_candela):
+            mi.Emitter.__init__(self, mi.Properties())
+            self.m_flags = mi.EmitterFlags.DeltaPosition
+            self.position = np.asarray(position, dtype=np.float64)
+            self.frame, self.table = np.asarray(frame, dtype=np.float64), table
+            self.per_candela = np.asarray(per_candela, dtype=np.float64)
+
+        def intensity(self, d_world: np.ndarray) -> np.ndarray:
+            """(3,) RGB intensity towards the unit world direction d_world."""
+            local = self.frame @ d_world
+            theta = math.degrees(math.acos(max(-1.0, min(1.0, float(local[2])))))
+            phi = math.degrees(math.atan2(float(local[1]), float(local[0])))
+            cd = photometry.intensity(np.array([theta]), np.array([phi]), self.table)[0]
+            return cd * self.per_candela
+
+        def sample_direction(self, it, sample, active=True):
+            to_light = self.position - np.array(it.p, dtype=np.float64)
+            dist = float(np.linalg.norm(to_light))
+            ds = mi.DirectionSample3f()
+            ds.p = mi.Point3f(*self.position)
+            ds.n = mi.Normal3f(0.0, 0.0, 0.0)
+            ds.uv = mi.Point2f(0.0, 0.0)
+            ds.time = it.time
+            ds.pdf = 1.0
+            ds.delta = True
+            if dist <= 0.0:
+                ds.d, ds.dist = mi.Vector3f(0.0, 0.0, 1.0), 0.0
+                return ds, mi.Color3f(0.0)
+            ds.d, ds.dist = mi.Vector3f(*(to_light / dist)), dist
+            value = self.intensity(-to_light / dist) / (dist * dist)
+            return ds, mi.Color3f(*value)
+
+        def pdf_direction(self, it, ds, active=True):
+            return 0.0
+
+        def eval_direction(self, it, ds, active=True):
+            to_light = self.position - np.array(it.p, dtype=np.float64)
+            dist = float(np.linalg.norm(to_light))
+            if dist <= 0.0:
+                return mi.Color3f(0.0)
+            return mi.Color3f(*(self.intensity(-to_light / dist) / (dist * dist)))
+
+        def eval(self, si, active=True):
+            return mi.Color3f(0.0)
+
+        def sample_ray(self, time, sample1, sample2, sample3, active=True):
+            raise NotImplementedError("photometric reference lights send no rays of their "
+                                      "own (next-event estimation only)")
+
+        def bbox(self):
+            return mi.ScalarBoundingBox3f(mi.ScalarPoint3f(*self.position))
+
+        def traverse(self, callback):
+            pass
+
+        def parameters_changed(self, keys):
+            pass
+
+        def to_string(self):
+            return f"PhotometricLight[position={self.position.tolist()}]"
+
+    _PHOTOMETRIC_CLASSES[variant] = PhotometricLight
+    return PhotometricLight
+
+
 class ReferenceScene:
     """One circuit of a model as a Mitsuba scene, ready to measure irradiance.
 
@@ -165,9 +250,9 @@ class ReferenceScene:
                 mesh = self._polygons_mesh(key, members, surfaces[members[0].surface], emitter)
                 if mesh is not None:
                     scene[key] = mesh
-            elif e.type == "point" or (e.type == "spot" and e.distribution.get("kind") == "ies"):
-                if e.distribution.get("kind") == "ies":
-                    self._count("IES emitters approximated by isotropic point lights")
+            elif e.type in emitters.POINT_KINDS and e.distribution.get("kind") == "ies":
+                scene[key] = self._photometric(e)
+            elif e.type == "point":
                 intensity = emitters.rgb_power(e.lumens, e.color) / (4 * math.pi)
                 scene[key] = {"type": "point", "position": self._local(e.position).tolist(),
                               "intensity": _rgb(intensity)}
@@ -243,6 +328,17 @@ class ReferenceScene:
                                                        [np.zeros((1, 3)), np.ones((1, 1))]]))
         bitmap = self.mi.Bitmap(rgb.reshape(rows, 2 * rows, 3).astype(np.float32))
         return {"type": "envmap", "bitmap": bitmap, "to_world": to_world}
+
+    def _photometric(self, e: circuit.Emitter):
+        """A photometric point emitter as an instance of `_photometric_class`."""
+        table = e.distribution["candela"]
+        if photometry.opening(table)[1] != "point":
+            self._count("photometric emitters' luminous openings (a point here)")
+        total = photometry.flux(table)
+        per_candela = emitters.rgb_power(e.lumens, e.color) / total if total > 0 \
+            else np.zeros(3)
+        return _photometric_class(self.mi)(self._local(e.position), photometry.emitter_frame(e),
+                                           table, per_candela)
 
     def _spot(self, e: circuit.Emitter) -> dict:
         """A Mitsuba spot carrying the emitter's lumens in its cone."""

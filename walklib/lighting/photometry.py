@@ -3,11 +3,17 @@
 A table (the `candela` of an "ies" distribution: an IES LM-63 file read by
 formats/ies.py, or an EULUMDAT file read by formats/ldt.py and laid out as
 LM-63 type C) gives candela on a grid of two angles. Its angles are
-measured in the luminaire's frame, the frame of walklib.geom.polygon's
-axis_frame for the emitter's direction: N, the photometric axis (the
+measured in the luminaire's frame: N, the photometric axis (the
 emitter's direction; the nadir when it has none), L (the frame's first
-axis: the luminaire's length, the 0 degree horizontal angle) and
-W = N x L (its width, the 90 degree horizontal angle). A direction d is
+axis: the luminaire's length, the 0 degree horizontal angle: the
+emitter's `length_axis`, which dxf2circuit takes from the insert's X
+axis, so that turning an insert about its aim turns the C0 plane with
+it; where an emitter has none, the world axis least aligned with N, made
+orthogonal to it, as walklib.geom.polygon's axis_frame gives) and
+W = L x N (its width, the 90 degree horizontal angle: horizontal angles
+run counterclockwise seen from above for a downlight, as LM-63-2002
+defines type C and EULUMDAT its C planes; with L along +x, C90 is +y). A
+direction d is
 
 - type C (LM-63 type C, EULUMDAT's C-planes and gamma angles): vertical
   angle V from N, horizontal angle H about N from L towards W:
@@ -35,6 +41,14 @@ of the other). The file's own numbers declare a flux too: an LM-63 file
 its lamps' lumens (lamps x lumens per lamp x multiplier; absolute
 photometry, lumens -1, declares none), an EULUMDAT file its luminaire's
 (the lamps' flux x LOR). `flux_check` compares the two.
+
+What an emitter sends: a schedule type's `lumens`, where the .lum gives
+them (the table then gives only the shape); else the file's own flux
+(`file_lumens`): the table's candela as they stand (times the candela
+multiplier: absolute photometry's measured luminaire, or relative
+photometry's luminaire with its rated lamps), times an LM-63 file's
+ballast factor (and, up to LM-63-1995, its ballast-lamp photometric
+factor). The TILT factor at the emitter's aim scales either.
 """
 from __future__ import annotations
 
@@ -52,11 +66,53 @@ def is_eulumdat(table: dict) -> bool:
     return table.get("standard") == ldt.STANDARD
 
 
-def frame(direction) -> np.ndarray:
+def frame(direction, length_axis=None) -> np.ndarray:
     """(3, 3) rows L, W, N: the luminaire's frame for an emitter aimed along `direction`
-    (None: the nadir)."""
-    return axis_frame(np.asarray(direction if direction is not None else [0, 0, -1.0],
-                                 dtype=np.float64))
+    (None: the nadir), its 0 degree horizontal angle along `length_axis` (made
+    orthogonal to N; None: axis_frame's choice of tangent).
+
+    W = L x N, so that horizontal angles, measured from L towards W, run
+    counterclockwise seen from above for a downlight (N the nadir), as LM-63
+    defines type C angles and EULUMDAT its C planes: with L along +x, C90
+    points along +y. The frame is left-handed (L x W = -N).
+    """
+    n_axis = np.asarray(direction if direction is not None else [0, 0, -1.0],
+                        dtype=np.float64)
+    n_axis = n_axis / np.linalg.norm(n_axis)
+    l_axis = None
+    if length_axis is not None:
+        l_axis = np.asarray(length_axis, dtype=np.float64)
+        l_axis = l_axis - (l_axis @ n_axis) * n_axis
+        norm = np.linalg.norm(l_axis)
+        l_axis = l_axis / norm if norm > 1e-9 else None
+    if l_axis is None:
+        l_axis = axis_frame(n_axis)[0]
+    return np.stack([l_axis, np.cross(l_axis, n_axis), n_axis])
+
+
+def length_axis_across(direction, candidates) -> list[float] | None:
+    """The first of `candidates` (world vectors: an insert's X, then its Y) that is not
+    along `direction`, made orthogonal to it and unit: an emitter's `length_axis`
+    (None where every candidate lies along the aim)."""
+    n_axis = np.asarray(direction, dtype=np.float64)
+    n_axis = n_axis / np.linalg.norm(n_axis)
+    for c in candidates:
+        c = np.asarray(c, dtype=np.float64)
+        size = float(np.linalg.norm(c))
+        if size <= 0.0:
+            continue
+        across = c / size - (c @ n_axis / size) * n_axis
+        norm = float(np.linalg.norm(across))
+        if norm > 1e-6:
+            # Components of rounding size (a cos 90 degrees) are written as 0
+            across = np.where(np.abs(across / norm) < 1e-12, 0.0, across / norm)
+            return [0.0 if x == 0.0 else float(x) for x in across / np.linalg.norm(across)]
+    return None
+
+
+def emitter_frame(emitter) -> np.ndarray:
+    """(3, 3) rows L, W, N of a .circuit emitter (its direction and length_axis)."""
+    return frame(emitter.direction, getattr(emitter, "length_axis", None))
 
 
 def intensity(theta_deg: np.ndarray, phi_deg: np.ndarray, table: dict) -> np.ndarray:
@@ -126,10 +182,11 @@ def _angles_ab(kind: int, theta: np.ndarray, phi: np.ndarray):
             np.degrees(np.arctan2(along_w, along_n)))
 
 
-def local_angles(directions: np.ndarray, direction) -> tuple[np.ndarray, np.ndarray]:
+def local_angles(directions: np.ndarray, direction,
+                 length_axis=None) -> tuple[np.ndarray, np.ndarray]:
     """(theta, phi) degrees of world directions (n, 3) in the frame of an emitter aimed
-    along `direction`."""
-    local = np.asarray(directions, dtype=np.float64) @ frame(direction).T
+    along `direction`, its 0 degree horizontal angle along `length_axis`."""
+    local = np.asarray(directions, dtype=np.float64) @ frame(direction, length_axis).T
     theta = np.degrees(np.arccos(np.clip(local[:, 2], -1.0, 1.0)))
     return theta, np.degrees(np.arctan2(local[:, 1], local[:, 0]))
 
@@ -208,6 +265,20 @@ def flux_check(table: dict, tolerance: float) -> tuple[float, float | None, str,
     return got, want, what, got <= (1.0 + tolerance) * want
 
 
+def file_lumens(table: dict) -> tuple[float, str]:
+    """(lm, how) the file itself gives its luminaire: the table's flux (its candela
+    times the multiplier), times an LM-63 file's ballast factor (and ballast-lamp
+    photometric factor up to LM-63-1995). An EULUMDAT file has no ballast factor."""
+    got = flux(table)
+    if is_eulumdat(table):
+        return got, "the table's flux"
+    factor = ies.ballast(table)
+    how = ("absolute photometry" if table["lumens_per_lamp"] == -1 else "the table's flux")
+    if factor != 1.0:
+        how += f" x ballast factor {factor:g}"
+    return got * factor, how
+
+
 def describe(table: dict) -> str:
     """A table in a few words: its standard, type and symmetry (for summaries)."""
     if is_eulumdat(table):
@@ -227,7 +298,7 @@ def opening(table: dict) -> tuple[str, str, float, float]:
     return ldt.opening(table) if is_eulumdat(table) else ies.opening(table)
 
 
-def tilt_factor(table: dict, direction) -> float:
+def tilt_factor(table: dict, direction, length_axis=None) -> float:
     """The TILT multiplying factor of a luminaire aimed along `direction` (1 without TILT).
 
     The tilt angle is how far the lamp is turned from its photometered
@@ -239,7 +310,7 @@ def tilt_factor(table: dict, direction) -> float:
     tilt = table.get("tilt")
     if not tilt:
         return 1.0
-    rows = frame(direction)
+    rows = frame(direction, length_axis)
     if tilt["geometry"] == 1:
         angle = math.degrees(math.acos(max(-1.0, min(1.0, -float(rows[2, 2])))))
     else:
@@ -249,14 +320,15 @@ def tilt_factor(table: dict, direction) -> float:
 
 
 def illuminance(table: dict, lumens: float, position, direction, points: np.ndarray,
-                normal) -> np.ndarray:
+                normal, length_axis=None) -> np.ndarray:
     """(n,) lx at points (n, 3, metres) on a surface of unit `normal` from a point
-    emitter of `lumens` with this table: I cos(incidence) / r^2, the table scaled to
-    send `lumens` (as radiosity scales it)."""
+    emitter of `lumens` with this table (aimed along `direction`, its 0 degree
+    horizontal angle along `length_axis`): I cos(incidence) / r^2, the table scaled
+    to send `lumens` (as radiosity scales it)."""
     to_points = np.asarray(points, dtype=np.float64) - np.asarray(position, dtype=np.float64)
     r2 = np.einsum("ij,ij->i", to_points, to_points)
     d = to_points / np.sqrt(r2)[:, None]
-    theta, phi = local_angles(d, direction)
+    theta, phi = local_angles(d, direction, length_axis)
     cd = intensity(theta, phi, table) * (lumens / flux(table))
     cos_in = np.clip(-(d @ np.asarray(normal, dtype=np.float64)), 0.0, None)
     return cd * cos_in / r2

@@ -19,7 +19,7 @@ import numpy as np
 
 from formats import circuit, partition, poly, sc
 from walklib import cli
-from walklib.lighting import patches
+from walklib.lighting import patches, photometry
 from walklib.lighting.shoot import luminance
 from walklib.measure.output import table
 from walklib.measure.timing import stage_argv, timed
@@ -36,8 +36,13 @@ def moved(model, world_from_model: np.ndarray, offset: np.ndarray):
     for e in cf.emitters:
         pos = None if e.position is None else list(np.asarray(e.position) @ R.T + offset)
         aim = None if e.direction is None else list(np.asarray(e.direction) @ R.T)
+        length = e.length_axis
+        if e.distribution.get("kind") == "ies" and e.type in ("point", "spot"):
+            length = photometry.emitter_frame(e)[0]   # the table's C0 turns with the model
+        length = None if length is None else list(np.asarray(length) @ R.T)
         lights.append(circuit.Emitter(e.id, e.circuit, e.type, e.fixture, e.fixture_type,
-                                      e.lumens, e.color, e.distribution, e.polygons, pos, aim))
+                                      e.lumens, e.color, e.distribution, e.polygons, pos, aim,
+                                      e.side, length))
     return (poly.PolyFile(pf.units, polys, pf.provenance, pf.extra), scf,
             circuit.CircuitFile(cf.units, cf.circuits, lights, cf.provenance, cf.counts))
 
