@@ -128,6 +128,19 @@ def test_two_formats_two_levels_and_two_models_are_refused_in_one_line(pairs, sa
     assert status == 1 and "polygons" in out
 
 
+def test_the_binary_display_and_files_not_of_the_chain_are_refused_in_one_line(pairs, tmp_path,
+                                                                             capsys):
+    text = tmp_path / "notes.cell"
+    text.write_text("not a model\n")
+    for a, b, words in ((pairs["display"][0], pairs["cell"][0],
+                         "is walkthrough.display, "),
+                        (text, pairs["cell"][0], "notes.cell:1: not a walkthrough file"),
+                        ("-", "-", "stdin holds one file")):
+        status, out, err = walk(capsys, "--json", a, b)
+        assert (status, out) == (2, "")
+        assert err.count("\n") == 1 and words in err, err
+
+
 def test_trouble_is_status_2_and_a_missing_file_4(pairs, tmp_path, capsys):
     broken = tmp_path / "broken.cell"
     lines = open(pairs["cell"][0], "rb").read().split(b"\n")
@@ -149,6 +162,8 @@ def test_the_man_page_gives_walkdiffs_own_statuses(capsys):
                  "    4   a file could not be read"):
         assert line in status
     assert "diff.walkthrough.textconv" in text and "make git-diff-setup" in text
+    assert "git config diff.walkthrough.command 'walkdiff --git-external'" in text
+    assert "git log -p --ext-diff" in text
 
 
 # ---------------------------------------------------------------- each format
@@ -320,15 +335,29 @@ def test_textconv_prints_a_broken_file_and_keeps_going(tmp_path, capsys):
     assert status == 0 and out.startswith("walkdiff: not read: ") and "major version 9" in out
 
 
-def test_git_diff_shows_the_textconv_of_both_versions(pairs, tmp_path):
-    """make git-diff-setup in a fresh repository, then git diff of a .cell and a display file."""
+def _git_env() -> dict:
+    return {**os.environ, "GIT_CONFIG_GLOBAL": os.devnull, "GIT_CONFIG_NOSYSTEM": "1",
+            "GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@t", "GIT_COMMITTER_NAME": "t",
+            "GIT_COMMITTER_EMAIL": "t@t", "GIT_PAGER": "cat", "PAGER": "cat"}
+
+
+def _findings(a, b, path) -> str:
+    """walkdiff's text of A against B, named as git names the two versions of `path`."""
+    from walklib import diff
+    report = diff.compare(open(a, "rb").read(), f"a/{path}", open(b, "rb").read(),
+                          f"b/{path}", diff.Tolerances())
+    return report.text()
+
+
+def test_git_diff_prints_walkdiffs_findings_and_log_p_with_ext_diff(pairs, tmp_path, capsys):
+    """make git-diff-setup in a fresh repository; a .cell, a .1.patch and the binary
+    display file committed, then changed (another method, seed and encoding), a
+    file deleted, one added, one rebuilt in another folder (equal by meaning)."""
     if shutil.which("git") is None or shutil.which("make") is None:
         pytest.skip("git and make are needed")
     repo = tmp_path / "repo"
     repo.mkdir()
-    env = {**os.environ, "GIT_CONFIG_GLOBAL": os.devnull, "GIT_CONFIG_NOSYSTEM": "1",
-           "GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@t", "GIT_COMMITTER_NAME": "t",
-           "GIT_COMMITTER_EMAIL": "t@t"}
+    env = _git_env()
 
     def git(*argv):
         return subprocess.run(["git", *argv], cwd=repo, env=env, check=True,
@@ -341,18 +370,141 @@ def test_git_diff_shows_the_textconv_of_both_versions(pairs, tmp_path):
                    capture_output=True)
     attributes = (repo / ".gitattributes").read_text()
     assert "*.cell diff=walkthrough\n" in attributes and "*.display diff=walkthrough\n" in attributes
+    assert git("config", "diff.walkthrough.command") == f"{command} --git-external\n"
     assert git("config", "diff.walkthrough.textconv") == f"{command} --textconv\n"
-    shutil.copy(pairs["cell"][0], repo / "model.cell")
-    shutil.copy(pairs["display"][0], repo / "model.display")
+    dxf = pairs["poly"][0][:-len(".poly")] + ".dxf"
+    for folder in ("one", "two"):          # the same .poly built in two folders
+        os.mkdir(tmp_path / folder)
+        shutil.copy(dxf, tmp_path / folder / "threeroom.dxf")
+        _run(dxf2poly, tmp_path / folder / "threeroom.dxf", "-o", tmp_path / folder / "m.poly")
+    changed = {"model.cell": pairs["cell"], "model.1.patch": pairs["1.patch"],
+               "model.display": pairs["display"],
+               "m.poly": (tmp_path / "one" / "m.poly", tmp_path / "two" / "m.poly")}
+    for path, (a, _) in changed.items():
+        shutil.copy(a, repo / path)
+    shutil.copy(pairs["poly"][0], repo / "gone.poly")
     git("add", ".")
-    git("commit", "-q", "-m", "conservative, full colours")
-    shutil.copy(pairs["cell"][1], repo / "model.cell")
-    shutil.copy(pairs["display"][1], repo / "model.display")
-    out = git("diff")
-    assert "-by cells 0.1.0: --sc threeroom.sc threeroom.partition" in out
-    assert "+by cells 0.1.0: --method sampling" in out
-    assert "-method: conservative\n+method: sampling" in out
-    assert "-encoding: full\n+encoding: compact" in out
-    assert "Binary files" not in out
-    git("commit", "-q", "-am", "sampled, compact colours")
-    assert "+method: sampling" in git("log", "-p", "-1", "--", "model.cell")
+    git("commit", "-q", "-m", "conservative, seed 1, full colours")
+    for path, (_, b) in changed.items():
+        shutil.copy(b, repo / path)
+    os.remove(repo / "gone.poly")
+    shutil.copy(pairs["sc"][0], repo / "new.sc")
+    git("add", "-A")
+
+    out = git("diff", "--cached")
+    # git's own header lines, then the findings in place of the hunks
+    plain = git("diff", "--cached", "--no-ext-diff")
+    def headers(text):
+        head = ("index ", "new file mode ", "deleted file mode ")
+        return {b.split("\n", 1)[0]: [x for x in b.splitlines() if x.startswith(head)]
+                for b in text.split("diff --git ")[1:]}
+
+    ours, theirs = headers(out), headers(plain)
+    # equal --textconv texts: git's own diff leaves the .poly built elsewhere out
+    blobs = [git("rev-parse", "--short=7", rev).strip() for rev in ("HEAD:m.poly", ":m.poly")]
+    assert ours.pop("a/m.poly b/m.poly") == [f"index {blobs[0]}..{blobs[1]} 100644"]
+    assert ours == theirs and len(ours) == 5
+    for path, (a, b) in changed.items():
+        assert f"diff --git a/{path} b/{path}\n" in out
+        assert _findings(a, b, path) in out, path
+    # the PVS and the speedup of the cells, the share of patches that moved
+    pvs = sections(capsys, *pairs["cell"])
+    assert f"gained 0, lost {pvs['PVS']['data']['lost']} in " in out
+    assert "speedup\n  avg " in out
+    light = sections(capsys, *pairs["1.patch"])["radiosity"]["data"]["circuits"]
+    for name, c in light.items():
+        share = f"{100 * c['moved'] / c['compared']:.3g}%"
+        assert f"  {name}: {c['moved']} of {c['compared']} patches ({share}) moved by more " \
+               "than 1%" in out
+    assert "encoding\n  full -> compact\n" in out and "Binary files" not in out
+    assert "walkthrough.poly: a/m.poly -> b/m.poly: equal within the tolerances\n" in out
+    assert "deleted file mode 100644\n" in out
+    assert "walkthrough.poly: a/gone.poly: deleted\n  by dxf2poly " in out
+    assert "\n  polygons: 35\n" in out
+    assert "new file mode 100644\n" in out and "walkthrough.sc: b/new.sc: added\n" in out
+    # the tools that use textconv alone still diff the --textconv texts
+    assert "-method: conservative\n+method: sampling" in plain
+    assert "-encoding: full\n+encoding: compact" in plain
+
+    git("commit", "-q", "-m", "sampled, seed 2, compact colours")
+    git("mv", "model.cell", "renamed.cell")
+    os.chmod(repo / "model.display", 0o755)
+    moved = git("diff", "HEAD", "-M")
+    assert "diff --git a/model.cell b/renamed.cell\nsimilarity index 100%\n" \
+           "rename from model.cell\nrename to renamed.cell\n" in moved
+    assert "diff --git a/model.display b/model.display\nold mode 100644\nnew mode 100755\n" \
+        in moved and "different" not in moved
+    # git log -p and git show: the textconv texts, the findings with --ext-diff
+    for log in (("log", "-p", "-1"), ("show",)):
+        textconv = git(*log)
+        assert "+method: sampling" in textconv and "PVS\n" not in textconv
+        ext = git(*log, "--ext-diff", "--", "model.cell", "new.sc")
+        assert _findings(*pairs["cell"], "model.cell") in ext
+        assert "walkthrough.sc: b/new.sc: added\n" in ext
+
+
+def _external(capsys, *argv):
+    """(status, stdout, stderr) of walkdiff as git's external diff driver."""
+    return walk(capsys, "--git-external", *argv)
+
+
+def test_git_external_added_deleted_and_equal(pairs, capsys):
+    cell = pairs["cell"][0]
+    status, out, err = _external(capsys, "m.cell", "/dev/null", ".", ".", cell, "0" * 40,
+                                 "100644")
+    blob = subprocess.run(["git", "hash-object", cell], capture_output=True, text=True,
+                          check=True).stdout.strip() if shutil.which("git") else None
+    assert (status, err) == (0, "")
+    lines = out.splitlines()
+    assert lines[:3] == ["diff --git a/m.cell b/m.cell", "new file mode 100644",
+                         "index 0000000.." + (blob[:7] if blob else lines[2][-7:])]
+    assert lines[3] == "walkthrough.cell: b/m.cell: added"
+    assert "  cells: 3" in lines
+    status, out, _ = _external(capsys, "m.cell", cell, "ab" * 20, "100644", "/dev/null",
+                               ".", ".")
+    assert status == 0 and out.splitlines()[1:4] == [
+        "deleted file mode 100644", "index abababa..0000000", "walkthrough.cell: a/m.cell: deleted"]
+    status, out, _ = _external(capsys, "m.cell", cell, "ab" * 20, "100644", cell, "cd" * 20,
+                               "100755")
+    assert status == 0 and out == "diff --git a/m.cell b/m.cell\nold mode 100644\nnew mode 100755\n"
+
+
+def test_git_external_changed_with_options_and_odd_paths(pairs, capsys):
+    a, b = pairs["1.patch"]
+    status, out, _ = _external(capsys, "-h.1.patch", a, "1" * 40, "100644", b, "2" * 40,
+                               "100644")
+    assert status == 0        # different, yet 0: git goes on to the next path
+    assert out.startswith("diff --git a/-h.1.patch b/-h.1.patch\nindex 1111111..2222222 "
+                          "100644\nwalkthrough.patch level 1: a/-h.1.patch -> b/-h.1.patch: "
+                          "different: provenance, header, radiosity\n")
+    # options before --git-external: a tolerance above every change
+    status, loose, _ = walk(capsys, "--tolerance", "10", "--git-external", "m.1.patch", a,
+                            "1" * 40, "100644", b, "2" * 40, "100644")
+    assert status == 0 and "different: provenance, header\n" in loose
+    assert "\nradiosity\n" in out and "\nradiosity\n" not in loose
+
+
+def test_git_external_refused_pairs_and_bad_calls(pairs, tmp_path, capsys):
+    # another format under the same path: one line, then the textconv texts diffed
+    status, out, err = _external(capsys, "m.cell", pairs["poly"][0], "1" * 40, "100644",
+                                 pairs["cell"][0], "2" * 40, "100644")
+    assert (status, err) == (0, "")
+    lines = out.splitlines()
+    assert lines[2].startswith("walkdiff: not compared: a/m.cell is walkthrough.poly, "
+                               "b/m.cell is walkthrough.cell")
+    assert lines[3:5] == ["--- a/m.cell", "+++ b/m.cell"]
+    assert "-format: walkthrough.poly 1.0" in lines and "+format: walkthrough.cell 1.0" in lines
+    # a file that is not of the chain
+    junk = tmp_path / "junk.cell"
+    junk.write_text("not a model\n")
+    status, out, _ = _external(capsys, "m.cell", junk, "1" * 40, "100644", pairs["cell"][0],
+                               "2" * 40, "100644")
+    assert status == 0 and "walkdiff: not compared: a/m.cell:1: not a walkthrough file" in out
+    assert "-not a model" in out
+    status, out, _ = _external(capsys, "m.cell", "/dev/null", ".", ".", junk, "2" * 40, "100644")
+    assert status == 0 and "b/m.cell: added; walkdiff does not read it:" in out
+    # an unmerged path comes alone; another count is a usage error
+    assert _external(capsys, "m.cell") == (0, "* Unmerged path m.cell\n", "")
+    status, out, err = _external(capsys, "m.cell", "x", "y")
+    assert (status, out) == (2, "") and err.count("\n") == 1 and "7 or 9" in err
+    assert walk(capsys, "--stat", "--git-external", "m.cell")[0] == 2

@@ -15,6 +15,8 @@ Provenance comes first: which program, which arguments, which inputs.
     poly ... lum  one module per format (as formats/): compare(a, b, tol) gives its
                 sections, render(obj, tol) its lines for --textconv
     lines       a JSON Lines format with no module here yet: records as lines
+    gitdiff     walkdiff as git's external diff driver (diff.*.command): one
+                call's 7 arguments to a `diff --git` header and the findings
 
 `compare` and `textconv` below are the two entry points (stages/walkdiff.py).
 
@@ -32,7 +34,7 @@ from walklib.diff.report import Report, Section, Tolerances
 
 
 # The modules here that are not a format's
-HELPERS = ("report", "header", "lines")
+HELPERS = ("report", "header", "lines", "gitdiff")
 
 
 class Refused(Exception):
