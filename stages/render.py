@@ -45,8 +45,11 @@ DESCRIPTION
     drawn small (64 pixels across, coarse level, its own pose and circuit
     levels), and the log-average luminance of the pixels that show a
     surface, Lavg = W exp(mean log(Y / W + 0.0001)), is shown at the key
-    value 0.18 (Reinhard et al. 2002): EV = log2(0.18 W / Lavg), kept
-    within -4 to 10. Along the path that reading is smoothed by an
+    value 0.18 (Reinhard et al. 2002): EV = log2(0.18 W / Lavg), lowered
+    where needed so that at most 2% of those pixels clip in their brightest
+    channel (highlights kept, as a camera's highlight-weighted meter keeps
+    them: strongly coloured surfaces are not drawn as flat clipped colour),
+    kept within -4 to 10. Along the path that reading is smoothed by an
     exponential moving average with a time constant of 1 s of path time,
     over the frames in order from the first, so that the exposure adapts
     in about a second as the eye goes from a dark room to a bright one or

@@ -195,3 +195,27 @@ def test_a_bad_exposure_is_a_usage_error(tmp_path, capsys, value):
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert "--exposure" in err and len(err.strip().splitlines()) == 1
+
+
+def test_the_meter_keeps_saturated_colours_from_clipping():
+    """A view of pure-red surfaces has a low luminance for its red channel: metered
+    on luminance alone it would clip red everywhere. The meter lowers the exposure
+    until at most viewer.HIGHLIGHTS of the pixels clip, and leaves grey views be."""
+    rng = np.random.default_rng(7)
+    covered = np.ones((24, 32), dtype=bool)
+    white = 100.0
+    red = np.zeros((24, 32, 3))
+    red[..., 0] = rng.uniform(20.0, 40.0, size=(24, 32))
+    ev = viewer.metered_exposure(red, covered, white)
+    luminance_only = np.log2(viewer.KEY / np.exp(np.mean(np.log(
+        red[covered] @ viewer.LUMINANCE_RGB / white + viewer.FLOOR))))
+    assert ev < luminance_only
+    clipped = (red[..., 0] * 2.0 ** ev / white > 1.0 + 1e-9).mean()
+    assert clipped <= viewer.HIGHLIGHTS
+    # Scale-free: ten times the light meters the same picture
+    assert viewer.metered_exposure(10 * red, covered, 10 * white) == pytest.approx(ev)
+    # A grey view is metered on its log-average luminance, as before
+    grey = np.repeat(red[..., :1], 3, axis=2)
+    want = np.log2(viewer.KEY / np.exp(np.mean(np.log(grey[covered] @ viewer.LUMINANCE_RGB
+                                                      / white + viewer.FLOOR))))
+    assert viewer.metered_exposure(grey, covered, white) == pytest.approx(want)

@@ -291,6 +291,7 @@ FLOOR = 1e-4            # the meter's epsilon, as a fraction of the white level
 EV_RANGE = (-4.0, 10.0)  # the stops over the white level a metered exposure keeps within
 ADAPT_S = 1.0           # the smoothing's time constant, seconds of the path
 METER_WIDTH = 64        # pixels across the meter's image (its height keeps the aspect)
+HIGHLIGHTS = 0.02       # at most this share of the covered pixels clips in any channel
 
 
 def metered_exposure(image: np.ndarray, covered: np.ndarray, white: float) -> float | None:
@@ -303,11 +304,23 @@ def metered_exposure(image: np.ndarray, covered: np.ndarray, white: float) -> fl
     (W with it) meters k times brighter, to the same picture. Within
     EV_RANGE, so that a black view (no light in it) is not brightened
     without bound; None where no pixel is covered.
+
+    Highlights are protected as a camera's highlight-weighted meter does:
+    the exposure is lowered, where needed, until at most HIGHLIGHTS of the
+    covered pixels would clip in their brightest channel, so that a view
+    of strongly coloured surfaces (an export whose layer colours are pure
+    primaries), whose luminance is low for their brightest channel, is not
+    drawn as flat clipped colour. Scale-free like the rest: a k times
+    brighter scene meters the same picture.
     """
-    y = image[covered].astype(np.float64) @ LUMINANCE_RGB
+    pixels = image[covered].astype(np.float64)
+    y = pixels @ LUMINANCE_RGB
     if not y.size:
         return None
     ev = np.log2(KEY / np.exp(np.mean(np.log(y / white + FLOOR))))
+    top = float(np.quantile(pixels.max(axis=1), 1.0 - HIGHLIGHTS, method="higher"))
+    if top > 0.0:
+        ev = min(ev, float(np.log2(white / top)))
     return float(np.clip(ev, *EV_RANGE))
 
 
