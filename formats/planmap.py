@@ -25,7 +25,8 @@ VERSION = "1.0"
 MAJOR = 1
 
 # What a layer's curves can be, in the order plan2dxf reports them
-ROLES = ("wall", "door", "opening", "glazing", "column", "floor", "ceiling", "ignore")
+ROLES = ("wall", "door", "opening", "glazing", "column", "floor", "pool", "stair", "ceiling",
+         "ignore")
 MATCH_KEYS = ("layer", "block", "color")
 RECORD_KEYS = ("name",) + MATCH_KEYS + ("role",)
 

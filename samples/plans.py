@@ -1,8 +1,10 @@
 """2D floor plans of the samples, drawn as an architect's CAD plan draws them.
 
-    python samples/plans.py threeroom|office [OUTDIR]
+    python samples/plans.py threeroom|office|office-storeys|glass-hall|sliding|pool [OUTDIR]
 
-writes OUTDIR/NAME.plan.dxf (OUTDIR defaults to the sample's folder): the
+writes OUTDIR/NAME.plan.dxf (OUTDIR defaults to the sample's folder;
+office-storeys writes office.0.plan.dxf, office.1.plan.dxf, ... one a
+storey, samples/plans for the small plans): the
 same walls, doorways and windows as the sample's 3D model (its generator's
 own dimensions), as lines at z = 0 with no thickness, for plan2dxf to make
 3D again and the result to be compared with the sample. The 3D generators
@@ -18,7 +20,20 @@ are not touched.
   line across the wall at either side; a door swing and leaf (two for the
   lobby's double door) on A-DOOR at every doorway, a glass line on A-GLAZ
   across the middle of every window, the lobby's round columns as CIRCLEs
-  on A-COLS. Inches, like the sample.
+  on A-COLS, and the flight rising from the storey (none on the top one)
+  on A-FLOR-STRS: its two sides and a line at every riser, the treads of
+  the 3D sample's steps. Inches, like the sample. Any storey of the
+  office (office_plan(k)); office-storeys draws them all.
+
+Small plans of what a plan can draw, in metres, each with its known answer
+(the constants beside it):
+- glass-hall: a walled hall split by a glass wall with a double door in it
+  where the glass stops (the Barcelona Pavilion's entrances); with
+  `transom`, the glass runs on across the doorway.
+- sliding: an outside wall with two openings: a sliding door (two leaves
+  offset across the wall, staggered, on A-GLAZ) and a window (one pane).
+- pool: a walled room on a paved terrace (tiles on A-FLOR) round an
+  unpaved basin, and a pool drawn on A-FLOR-POOL inside the room.
 """
 from __future__ import annotations
 
@@ -30,7 +45,8 @@ from samples import dxfkit
 from samples.office import generate as office
 from samples.threeroom import generate as threeroom
 
-PLAN_LAYERS = {"A-WALL": 8, "A-DOOR": 30, "A-GLAZ": 140, "A-COLS": 252}
+PLAN_LAYERS = {"A-WALL": 8, "A-DOOR": 30, "A-GLAZ": 140, "A-COLS": 252, "A-FLOR": 40,
+               "A-FLOR-POOL": 150, "A-FLOR-STRS": 42}
 
 
 class PlanSheet:
@@ -62,6 +78,9 @@ class PlanSheet:
         tip = (hinge[0] + radius * math.cos(math.radians(a_open)),
                hinge[1] + radius * math.sin(math.radians(a_open)))
         self.line(hinge, tip, layer)
+
+    def rectangle(self, x0, y0, x1, y1, layer: str) -> None:
+        self.outline([(x0, y0), (x1, y0), (x1, y1), (x0, y1)], layer)
 
     def save(self, path: str) -> None:
         dxfkit.save(self.doc, path)
@@ -162,22 +181,118 @@ def office_plan(storey: int = 0) -> PlanSheet:
     outer_windows["W"].append(ends)
     outer_windows["E"].append(ends)
     _rectangle(sheet, (0.0, 0.0, o.LENGTH, o.WIDTH), outer_windows, {})
+    # The flight up to the next storey: its sides and a line at every riser
+    lane = o.flight_lane(storey)
+    if lane is not None:
+        for x in lane:
+            sheet.line((x, o.FLIGHT_Y0), (x, o.FLIGHT_Y1), "A-FLOR-STRS")
+        for j in range(o.RISERS):
+            y = o.FLIGHT_Y0 + j * o.TREAD
+            sheet.line((lane[0], y), (lane[1], y), "A-FLOR-STRS")
     return sheet
 
 
-PLANS = {"threeroom": threeroom_plan, "office": office_plan}
+# ---------------------------------------------------------------- small plans, in metres
+
+HALL = (10.0, 10.0, 0.2)                # the glass hall: outside size, wall thickness
+HALL_GLASS_Y = 5.0                      # its glass wall, across it
+HALL_DOOR = (4.0, 6.0)                  # the double door's x range in the glass wall
 
 
-def write(name: str, outdir: str) -> str:
+def glass_hall_plan(transom: bool = False) -> PlanSheet:
+    """Two rooms, walled round, between them a glass wall and a double door
+    where the glass stops (module doc)."""
+    sheet = PlanSheet("m")
+    w, d, t = HALL
+    sheet.rectangle(0.0, 0.0, w, d, "A-WALL")
+    sheet.rectangle(t, t, w - t, d - t, "A-WALL")
+    y = HALL_GLASS_Y
+    a, b = HALL_DOOR
+    if transom:
+        sheet.line((t, y), (w - t, y), "A-GLAZ")
+    else:
+        sheet.line((t, y), (a, y), "A-GLAZ")
+        sheet.line((b, y), (w - t, y), "A-GLAZ")
+    mid = 0.5 * (a + b)
+    sheet.door((a, y), (mid, y), (a, y + (mid - a)))
+    sheet.door((b, y), (mid, y), (b, y + (b - mid)))
+    return sheet
+
+
+SLIDING = (1.0, 2.8)                    # the sliding door's x range in the south wall
+SLIDING_WINDOW = (5.0, 6.5)             # the window's
+
+
+def sliding_plan() -> PlanSheet:
+    """A room 8 x 5 m with 0.3 m walls; in its south wall a sliding door (two
+    leaves 0.05 m apart across the wall, each 0.55 of the width) and a
+    window (module doc)."""
+    sheet = PlanSheet("m")
+    t = 0.3
+    _rectangle(sheet, (0.0, 0.0, 8.0, 5.0), {"S": [SLIDING, SLIDING_WINDOW]}, {"S": t})
+    _side(sheet, (-t, -t), (8.0 + t, -t), [SLIDING, SLIDING_WINDOW], (0.0, 0.0))
+    for side in ("W", "N", "E"):
+        p, q = {"W": ((-t, -t), (-t, 5.0 + t)), "N": ((-t, 5.0 + t), (8.0 + t, 5.0 + t)),
+                "E": ((8.0 + t, -t), (8.0 + t, 5.0 + t))}[side]
+        sheet.line(p, q)
+    a, b = SLIDING
+    leaf = 0.55 * (b - a)
+    sheet.line((a, -0.125), (a + leaf, -0.125), "A-GLAZ")
+    sheet.line((b - leaf, -0.175), (b, -0.175), "A-GLAZ")
+    a, b = SLIDING_WINDOW
+    sheet.line((a, -t / 2), (b, -t / 2), "A-GLAZ")
+    return sheet
+
+
+POOL_BASIN = (8.0, 2.0, 14.0, 6.0)      # the unpaved basin in the terrace, x0 y0 x1 y1
+POOL_DRAWN = (1.0, 1.0, 3.0, 2.0)       # the pool drawn on A-FLOR-POOL in the room
+
+
+def pool_plan() -> PlanSheet:
+    """A room 5 x 4 m (0.2 m walls) at the west end of a paved terrace
+    20 x 8 m whose tiles (1 m squares on A-FLOR) leave a basin unpaved; a
+    pool drawn in the room (module doc)."""
+    sheet = PlanSheet("m")
+    sheet.rectangle(0.0, 0.0, 5.0, 4.0, "A-WALL")
+    sheet.rectangle(0.2, 0.2, 4.8, 3.8, "A-WALL")
+    x0, y0, x1, y1 = POOL_BASIN
+    for i in range(5, 20):
+        for j in range(8):
+            if not (x0 <= i < x1 and y0 <= j < y1):
+                sheet.rectangle(float(i), float(j), i + 1.0, j + 1.0, "A-FLOR")
+    sheet.rectangle(*POOL_DRAWN, "A-FLOR-POOL")
+    return sheet
+
+
+PLANS = {"threeroom": threeroom_plan, "office": office_plan, "glass-hall": glass_hall_plan,
+         "sliding": sliding_plan, "pool": pool_plan}
+
+
+def write(name: str, outdir: str, **options) -> str:
     """Write NAME.plan.dxf into outdir; return its path."""
     path = os.path.join(outdir, f"{name}.plan.dxf")
-    PLANS[name]().save(path)
+    PLANS[name](**options).save(path)
     return path
 
 
+def write_storeys(outdir: str, storeys: int = office.STOREYS) -> list[str]:
+    """Write the office's storeys, office.K.plan.dxf, into outdir; their paths, lowest first."""
+    paths = []
+    for k in range(storeys):
+        path = os.path.join(outdir, f"office.{k}.plan.dxf")
+        office_plan(k).save(path)
+        paths.append(path)
+    return paths
+
+
 if __name__ == "__main__":
-    if len(sys.argv) < 2 or sys.argv[1] not in PLANS:
-        print(f"usage: python samples/plans.py {'|'.join(PLANS)} [OUTDIR]", file=sys.stderr)
+    names = [*PLANS, "office-storeys"]
+    if len(sys.argv) < 2 or sys.argv[1] not in names:
+        print(f"usage: python samples/plans.py {'|'.join(names)} [OUTDIR]", file=sys.stderr)
         raise SystemExit(2)
-    here = os.path.join(os.path.dirname(os.path.abspath(__file__)), sys.argv[1])
-    print(write(sys.argv[1], dxfkit.output_dir(here, sys.argv[2:])), file=sys.stderr)
+    name = sys.argv[1]
+    folder = {"office-storeys": "office", "threeroom": "threeroom", "office": "office"}
+    here = os.path.join(os.path.dirname(os.path.abspath(__file__)), folder.get(name, "plans"))
+    out = dxfkit.output_dir(here, sys.argv[2:])
+    for path in write_storeys(out) if name == "office-storeys" else [write(name, out)]:
+        print(path, file=sys.stderr)

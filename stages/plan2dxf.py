@@ -2,7 +2,7 @@
     plan2dxf - make a 2D floor plan a 3D model: walls, openings, glass, columns, slabs
 
 SYNOPSIS
-    plan2dxf [options] [PLAN.dxf] [--rules PLAN.planmap] [-o MODEL.dxf]
+    plan2dxf [options] [PLAN.dxf ...] [--rules PLAN.planmap] [-o MODEL.dxf]
 
 DESCRIPTION
     Most architects' DXF files are floor plans: lines at z = 0 that dxf2poly
@@ -17,7 +17,10 @@ DESCRIPTION
       A-WALL-JAMB  the sides of an opening through a wall
       A-GLAZ       window panes, and free-standing glass floor to ceiling
       A-COLS       columns
-      A-FLOR       the floor slab, facing up, at z = 0
+      A-FLOR       the floor slab, facing up, at z = 0 (and each upper storey's)
+      A-FLOR-EDGE  the edge of a slab between two storeys, round it and its stair openings
+      A-FLOR-POOL  a pool's floor and sides, --pool-depth below the floor
+      A-FLOR-STRS  the steps of a stair up to the storey above
       A-CLNG       the ceiling, facing down, at the storey height
 
     What the lines are. Each curve (LINE, ARC, CIRCLE, LWPOLYLINE, 2D
@@ -30,10 +33,11 @@ DESCRIPTION
     disciplines (E-*, M-*, P-*, ...) and the structure below the floor or
     above the ceiling (footings, stem walls, beams); then take the NCS/AIA
     names (A-WALL, A-DOOR, A-GLAZ, A-COLS, A-FLOR, A-CLNG, A-ROOF, S-COLS,
-    S-WALL) and the words plans use (wall, door, opening, header, glass,
-    glaz, crystal, window, column, floor, footprint, slab, ceiling, roof,
-    projection). A layer bound from an external reference (HOUSE$0$A-WALL,
-    HOUSE|A-WALL) matches by its own name too. Text, dimensions and hatches
+    S-WALL, A-FLOR-STRS, A-STRS) and the words plans use (wall, door,
+    opening, header, glass, glaz, crystal, window, column, stair, pool,
+    water, floor, footprint, slab, ceiling, roof, projection). A layer
+    bound from an external reference (HOUSE$0$A-WALL, HOUSE|A-WALL)
+    matches by its own name too. Text, dimensions and hatches
     are never geometry. What was ignored is named by layer and entity
     count on stderr.
 
@@ -55,11 +59,20 @@ DESCRIPTION
     an opening layer's line is a doorway up to --door-head, wall closed
     above; a gap that glass crosses, or one on an opening layer with no
     swing arc in an outside wall (plans that draw windows there), is a
-    window from --sill to --window-head, wall below and above. Glass drawn
-    along a continuous wall is a window cut into it. A gap that nothing
-    bridges is left open to the full height. Glass standing free is
-    glazing from the floor to the storey height; the two lines of a pane
-    make one face.
+    window from --sill to --window-head, wall below and above. A gap whose
+    door or opening lines draw two leaves side by side, offset across the
+    wall and staggered along it, with no swing arc, is a sliding door (a
+    doorway, whatever its layer and whether the wall is an outside one).
+    Glass drawn along a continuous wall is a window cut into it. A gap that
+    nothing bridges is left open to the full height. A door swing where the
+    walls leave no gap for it (a door in a run of glass, or between glass
+    and a wall, as the pavilion's entrances) is a doorway along its shut
+    leaves, carried on to the wall, column or glass each end stops short of
+    (within --max-wall-thickness): open to --door-head and, above it, glass
+    to the ceiling where the drawing runs glass across the doorway, else
+    nothing (a full-height glass door). Glass standing free is glazing from
+    the floor to the storey height, stopping at such doorways; the two
+    lines of a pane make one face.
 
     Columns, floor, ceiling, rooms. Closed outlines, circles or lines that
     enclose regions on column layers are columns to the storey height. The
@@ -68,6 +81,29 @@ DESCRIPTION
     outline of the walls; the ceiling the region of the ceiling, roof and
     overhead-projection layers, else the floor. Rooms are the regions that
     walls, openings, columns and glass enclose; they are counted.
+
+    Pools. Closed outlines on pool or water layers, and the regions that
+    the floor layers (with the walls) surround but do not pave (the
+    pavilion's two pools), get no floor slab: their floor lies
+    --pool-depth below, with sides down to it (--pool-depth 0: no floor
+    there at all, a void).
+
+    Storeys. Several plans are the storeys of one building, the lowest
+    first (plan2dxf L1.dxf L2.dxf, as exports write one file a level). A
+    plan whose layer names begin with a storey's tag for two or more
+    storeys (L1-A-WALL and L2-A-WALL; also L01_, LEVEL 1-, FL1-, 01- and
+    the like) is split into them, lowest number first, each read by its
+    layers' names without the tag; its untagged layers are ignored and
+    named. One plan with --storeys N is N storeys alike. Each storey is built from its
+    plan as above and stands --slab-thickness above the ceiling of the one
+    below: the slab between them is the lower storey's ceiling and the
+    upper one's floor, less an opening over every stair the lower plan
+    draws (the closed outlines or regions its stair layers enclose). Where
+    the lower plan draws the stair's treads (three or more pieces of one
+    size in a row that its lines cut the stair into), they become steps,
+    rising evenly to the storey above, towards +x (else +y) along the
+    flight, so that a visitor can walk up; else the opening is left
+    alone. The plans must be in the same units.
 
     Units come from $INSUNITS unless the geometry contradicts it: the wall
     thickness, the door swings' width and the plan's size are tried in the
@@ -97,6 +133,8 @@ EXAMPLES
     plan2dxf plan.dxf -o plan.3d.dxf
     plan2dxf --rules house.planmap --units in house.dxf -o house.3d.dxf
     plan2dxf --storey-height 3.2 --door-head 2.2 plan.dxf | dxf2poly - > plan.poly
+    plan2dxf ground.dxf first.dxf -o house.3d.dxf
+    plan2dxf --storeys 4 --slab-thickness 0.25 typical-floor.dxf -o tower.3d.dxf
     make path/to/PLAN.3d.walk
 
 SEE ALSO
@@ -126,12 +164,19 @@ _LENGTHS = [
     ("heal_tolerance", "--heal-tolerance", "Wall line ends this close are joined (metres)."),
     ("min_room_area", "--min-room-area", "The smallest enclosed region counted as a room "
      "(square metres)."),
+    ("pool_depth", "--pool-depth", "How far below the floor a pool's floor lies (metres); 0 "
+     "leaves no floor there at all."),
+    ("slab_thickness", "--slab-thickness", "Thickness of the slab between one storey's ceiling "
+     "and the next one's floor (metres)."),
 ]
+# May be 0
+_NONNEGATIVE = {"pool_depth"}
 _METAVAR = {"min_room_area": "M2"}
 
 OPTIONS = [
-    cli.Opt("input", nargs="?", default="-", metavar="PLAN.dxf",
-            help="The 2D plan; - reads stdin."),
+    cli.Opt("input", nargs="*", default=["-"], metavar="PLAN.dxf",
+            help="The 2D plan; - reads stdin. Several plans are the storeys of one building, "
+                 "the lowest first."),
     cli.Opt("-o", "--output", default="-", metavar="FILE",
             help="Where to write the 3D DXF; - is stdout."),
     cli.Opt("--rules", metavar="FILE",
@@ -144,6 +189,8 @@ OPTIONS = [
       for key, flag, text in _LENGTHS],
     cli.Opt("--arc-angle", type=float, default=_DEFAULT.arc_angle, metavar="DEGREES",
             help="Largest angle one straight piece of an arc, circle or bulge may span."),
+    cli.Opt("--storeys", type=int, default=1, metavar="N",
+            help="Stack the one plan given N times, a storey a slab above the one below."),
 ]
 
 
@@ -151,7 +198,9 @@ def _settings(args) -> plan.Settings:
     """The options as Settings, each checked."""
     values = {key: getattr(args, key) for key, _, _ in _LENGTHS}
     for key, flag, _ in _LENGTHS:
-        if not values[key] > 0.0:
+        if key in _NONNEGATIVE and not values[key] >= 0.0:
+            raise cli.StageError(f"{flag} {values[key]}: must be 0 or more", cli.EXIT_USAGE)
+        if key not in _NONNEGATIVE and not values[key] > 0.0:
             raise cli.StageError(f"{flag} {values[key]}: must be more than 0", cli.EXIT_USAGE)
     if not 0.0 < args.arc_angle <= 90.0:
         raise cli.StageError(f"--arc-angle {args.arc_angle}: must be in (0, 90] degrees",
@@ -164,12 +213,21 @@ def _settings(args) -> plan.Settings:
 
 def _work(args, msgs: cli.Messages):
     settings = _settings(args)
-    inp = cli.read_input(args.input)
+    if args.storeys < 1:
+        raise cli.StageError(f"--storeys {args.storeys}: must be 1 or more", cli.EXIT_USAGE)
+    if args.storeys > 1 and len(args.input) > 1:
+        raise cli.StageError("--storeys stacks one plan; several plans are already the "
+                             "storeys", cli.EXIT_USAGE)
+    if args.input.count("-") > 1:
+        raise cli.StageError("only one plan can be read from stdin (-)", cli.EXIT_USAGE)
     rules = plan.default_rules()
     if args.rules:
         rules = cli.read_format(planmap, cli.read_input(args.rules)).then(rules)
-    doc = dxfscene.read_dxf(inp, msgs)
-    model = plan.plan_to_model(doc, inp.name, settings, rules, args.units, msgs)
+    plans = []
+    for path in args.input:
+        inp = cli.read_input(path)
+        plans.append((dxfscene.read_dxf(inp, msgs), inp.name))
+    model = plan.storeys_to_model(plans, settings, rules, args.units, msgs, args.storeys)
     data = plan.model_dxf(model)
     for line in plan.describe(model, settings):
         msgs.info(line)

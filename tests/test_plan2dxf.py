@@ -4,8 +4,12 @@ The three-room and office samples are drawn again as plans (samples/plans.py:
 the generators' own walls, doorways and windows as lines at z = 0), made 3D
 by plan2dxf and compared with the 3D samples: wall area, openings, rooms,
 and the rooms that partition and cells find. Small hand-made plans check
-the healing, the rules and the bad input; the two shared plans run end to
-end where ../shared/models is present.
+the healing, the rules and the bad input, and the small plans of
+samples/plans.py what a plan draws besides walls: a double door in a glass
+wall (the pavilion's entrances), a sliding door beside a window, pools in
+paving, and the office's ground and first storeys with the stair between
+them (steps that the tour walks up). The two shared plans run end to end
+where ../shared/models is present.
 
 Tolerances: the office's wall area (both faces of every wall, the jambs,
 sills and heads of its openings, ground storey) within 1% of the 3D
@@ -286,7 +290,8 @@ def test_same_plan_same_bytes(tmp_path):
 def test_bad_options_are_usage_errors(tmp_path, capsys):
     path = plans.write("threeroom", str(tmp_path))
     for argv in (["--storey-height", "0"], ["--sill", "2.5", "--window-head", "2.1"],
-                 ["--arc-angle", "120"]):
+                 ["--arc-angle", "120"], ["--storeys", "0"], ["--pool-depth", "-1"],
+                 ["--slab-thickness", "0"], ["--storeys", "2", path], ["-", "-"]):
         status, out, err = run(plan2dxf, [*argv, path], capsys)
         assert status == cli.EXIT_USAGE and out == "", err
 
@@ -313,6 +318,222 @@ def test_shared_plan_end_to_end(folder, tmp_path, capsys):
         # The header says mm; the walls and door swings say inches
         assert model.units.units == "in" and "header says mm" in model.units.note
         assert r["doors"] >= 15 and r["windows"] >= 6 and len(r["rooms"]) >= 12
+        assert r["doors_sliding"] >= 2              # the closets' bypass doors at least
     else:
         assert model.units.units == "m" and r["columns"] == 8 and r["panes"] >= 8
         assert r["doors"] >= 3 and "Furniture" in r["ignored"]
+        # The two entrances in the glass (and the annex's door in its glass wall);
+        # the two pools the paving leaves open
+        assert r["doors_free"] >= 2 and len(r["pools"]) == 2
+
+
+# ---------------------------------------------------------------- glass doors, pools, storeys
+
+def crossing(pf: poly.PolyFile, p, q) -> list[str]:
+    """The surfaces of the polygons that the segment p -> q passes through."""
+    from shapely.geometry import Point as P2, Polygon as Poly2
+    p, q = np.asarray(p, dtype=float), np.asarray(q, dtype=float)
+    hit = []
+    for pg in pf.polygons:
+        v = pg.vertices
+        n = np.cross(v[1] - v[0], v[2] - v[0])
+        if not np.any(n):
+            continue
+        dp, dq = (p - v[0]) @ n, (q - v[0]) @ n
+        if dp * dq > 0.0 or dp == dq:
+            continue
+        x = p + (q - p) * dp / (dp - dq)
+        axis = int(np.argmax(np.abs(n)))
+        keep = [i for i in range(3) if i != axis]
+        if Poly2(v[:, keep]).buffer(1e-9).covers(P2(x[keep])):
+            hit.append(pg.surface)
+    return hit
+
+
+def test_door_in_a_glass_wall_is_a_doorway(tmp_path, capsys):
+    """The pavilion's entrances: a double door where a glass wall stops."""
+    path = plans.write("glass-hall", str(tmp_path))
+    r = model_of(path).report
+    assert (r["doors"], r["doors_free"], r["windows"], r["panes"]) == (1, 1, 0, 2)
+    assert len(r["rooms"]) == 2                # the glass wall and its door close both halves
+    stem = make_3d(path, tmp_path, capsys)
+    pf = poly.read(stem + ".poly")
+    y = plans.HALL_GLASS_Y
+    mid = sum(plans.HALL_DOOR) / 2
+    # Through the doorway nothing stands, below the head nor above (the glass stops there)
+    for z in (1.0, 2.5):
+        assert crossing(pf, (mid, y - 1, z), (mid, y + 1, z)) == []
+    # Beside it, the glass
+    assert [s.split(":")[0] for s in crossing(pf, (2.0, y - 1, 1.0), (2.0, y + 1, 1.0))] \
+        == ["A-GLAZ"]
+    # Glass drawn on across the doorway: glass above the door head, the doorway open below
+    (tmp_path / "transom").mkdir()
+    path = plans.write("glass-hall", str(tmp_path / "transom"), transom=True)
+    r = model_of(path).report
+    assert (r["doors"], r["doors_free"]) == (1, 1)
+    model = model_of(path)
+    transoms = [f for layer, f in model.faces if layer == "A-GLAZ"
+                and f[:, 2].min() == pytest.approx(2.1)]
+    assert len(transoms) == 1 and transoms[0][:, 2].max() == pytest.approx(3.0)
+    assert np.ptp(transoms[0][:, 0]) == pytest.approx(plans.HALL_DOOR[1] - plans.HALL_DOOR[0])
+    # With the glass frosted (opaque to cells: a .scmap for dxf2sc), partition and
+    # cells find the two rooms and the tour walks from one to the other through the door
+    # (a doorway of a door's size: open to the ceiling, it would join them into one)
+    stem = make_3d(path, tmp_path / "transom", capsys)
+    frosted = tmp_path / "frosted.scmap"
+    frosted.write_text('{"format":"walkthrough.scmap","version":"1.0","provenance":[]}\n'
+                       '{"layer":"A-GLAZ*","reflectance":[0.5,0.5,0.5],'
+                       '"transmittance":[0.0,0.0,0.0],"opaque":true}\n')
+    status, _, err = run(dxf2sc, ["--map", str(frosted), stem + ".dxf", stem + ".poly",
+                                  "-o", stem + ".sc"], capsys)
+    assert status == 0, err
+    walk = rooms_found(stem, capsys)
+    assert len(walk.rooms) == 2 and not walk.skipped
+    a, b = plans.HALL_DOOR
+    assert [d for d in walk.doorways if a < d[0] < b and abs(d[1] - y) < 0.3]
+
+
+def test_door_between_a_wall_and_a_column_gets_a_lintel(tmp_path):
+    """A door swing at no gap, between a wall's face and a column: a doorway
+    with wall above its head (no glass at either end)."""
+    doc, msp = plan_doc()
+    msp.add_lwpolyline([(0, 0), (5, 0), (5, 0.2), (0, 0.2)], close=True,
+                       dxfattribs={"layer": "A-WALL"})
+    msp.add_lwpolyline([(1.85, 1.2), (2.15, 1.2), (2.15, 1.5), (1.85, 1.5)], close=True,
+                       dxfattribs={"layer": "A-COLS"})
+    msp.add_arc((2.0, 0.2), 0.9, 0, 90, dxfattribs={"layer": "A-DOOR"})
+    msp.add_line((2.0, 0.2), (2.9, 0.2), dxfattribs={"layer": "A-DOOR"})
+    model = model_of(save(doc, tmp_path))
+    r = model.report
+    assert (r["doors"], r["doors_free"]) == (1, 1)
+    (door,) = r["openings"]
+    assert door.lintel and not door.transom
+    assert door.mid[:, 1].tolist() == pytest.approx([0.2, 1.2]) or \
+        door.mid[:, 1].tolist() == pytest.approx([1.2, 0.2])
+    heads = [f for layer, f in model.faces if layer == "A-WALL-HEAD"]
+    assert len(heads) == 5                      # four sides and the soffit
+    assert all(f[:, 2].min() == pytest.approx(2.1) for f in heads)
+
+
+def test_sliding_door_is_a_door_not_a_window(tmp_path):
+    r = model_of(plans.write("sliding", str(tmp_path))).report
+    assert (r["doors"], r["doors_sliding"], r["windows"], r["open_gaps"]) == (1, 1, 1, 0)
+    (door,) = [o for o in r["openings"] if o.kind == "door"]
+    (window,) = [o for o in r["openings"] if o.kind == "window"]
+    assert door.sliding and (door.sill, door.head) == (0.0, pytest.approx(2.1))
+    assert sorted(door.mid[:, 0]) == pytest.approx(plans.SLIDING)
+    assert sorted(window.mid[:, 0]) == pytest.approx(plans.SLIDING_WINDOW)
+
+
+def test_pool_gets_no_floor_slab(tmp_path, capsys):
+    path = plans.write("pool", str(tmp_path))
+    model = model_of(path)
+    r = model.report
+    x0, y0, x1, y1 = plans.POOL_BASIN
+    a0, b0, a1, b1 = plans.POOL_DRAWN
+    assert r["pools_drawn"] == 1
+    assert sorted(p.area for p in r["pools"]) == pytest.approx([(a1 - a0) * (b1 - b0),
+                                                                (x1 - x0) * (y1 - y0)])
+    stem = make_3d(path, tmp_path, capsys)
+    pf = poly.read(stem + ".poly")
+    for cx, cy in (((x0 + x1) / 2, (y0 + y1) / 2), ((a0 + a1) / 2, (b0 + b1) / 2)):
+        # Straight down through the pool: no floor at z = 0, the pool's floor 0.6 m down
+        hits = crossing(pf, (cx, cy, 1.0), (cx, cy, -5.0))
+        assert [s.split(":")[0] for s in hits if not s.startswith("A-CLNG")] == ["A-FLOR-POOL"]
+        pool_floor = [p for p in pf.polygons if p.surface.startswith("A-FLOR-POOL")
+                      and np.ptp(p.vertices[:, 2]) == 0.0]
+        assert {float(p.vertices[0, 2]) for p in pool_floor} == {-0.6}
+    # Paving beside the basin is floor
+    hits = crossing(pf, (x0 - 0.5, y0 + 0.5, 1.0), (x0 - 0.5, y0 + 0.5, -5.0))
+    assert [s.split(":")[0] for s in hits] == ["A-FLOR"]
+    # --pool-depth 0: no floor there at all
+    flat = model_of(path, ["--pool-depth", "0"])
+    assert not any(layer == "A-FLOR-POOL" for layer, _ in flat.faces)
+
+
+def test_storeys_stack_with_a_stair_between(tmp_path, capsys):
+    """The office's ground and first storeys as two plans: the flight drawn on
+    the ground plan becomes steps under an opening in the slab, and the tour
+    walks up them to every room of the first storey."""
+    paths = plans.write_storeys(str(tmp_path), 2)
+    flags = OFFICE_FLAGS
+    stem = str(tmp_path / "model")
+    status, _, err = run(plan2dxf, [*flags, *paths, "-o", stem + ".dxf"], capsys, quiet=False)
+    assert status == 0, err
+    assert "storeys: 2" in err and "17 treads as steps" in err
+    for stage, argv in ((dxf2poly, [stem + ".dxf", "-o", stem + ".poly"]),
+                        (dxf2sc, [stem + ".dxf", stem + ".poly", "-o", stem + ".sc"])):
+        status, _, err = run(stage, argv, capsys)
+        assert status == 0, err
+    pf = poly.read(stem + ".poly")                  # in inches, as the plans
+    top = office.STOREY
+    pitch = top + plan.Settings().slab_thickness / INCH      # a storey and the slab above
+    zs = [p.vertices[:, 2] for p in pf.polygons]
+    assert max(z.max() for z in zs) == pytest.approx(pitch + top)
+    # 17 treads, 18 even risers from one floor to the next
+    treads = sorted({round(float(p.vertices[0, 2]), 6) for p in pf.polygons
+                     if p.surface.startswith("A-FLOR-STRS") and np.ptp(p.vertices[:, 2]) == 0})
+    rise = pitch / office.RISERS
+    assert treads == pytest.approx([rise * (j + 1) for j in range(office.RISERS - 1)])
+    # The slab has an opening over the flight: straight up from its middle tread, nothing
+    lane = office.flight_lane(0)
+    x, y = (lane[0] + lane[1]) / 2, (office.FLIGHT_Y0 + office.FLIGHT_Y1) / 2
+    assert crossing(pf, (x, y, 0.6 * top), (x, y, 1.5 * top)) == []
+    # Every room of both storeys is walked to, the upper ones up the steps (the
+    # stairwell's two storeys are one room through the slab's opening)
+    walk = rooms_found(stem, capsys)
+    per_storey = [len(office.rooms_of(k)) + 1 for k in (0, 1)]        # and the corridor
+    assert len(walk.rooms) == sum(per_storey) - 1 and not walk.skipped
+    upper = [r for r in walk.rooms if r.stop[2] > pitch]
+    assert len(upper) >= per_storey[1] - 1
+    # --storeys N stacks one plan N times
+    model = model_of(paths[0], OFFICE_FLAGS)
+    assert model.report["storey_count"] == 1
+    status = plan2dxf.main(["-q", *OFFICE_FLAGS, "--storeys", "3", paths[0],
+                            "-o", str(tmp_path / "three.dxf")])
+    assert status == 0
+    faces = ezdxf.readfile(str(tmp_path / "three.dxf")).modelspace()
+    zmax = max(max(v[2] for v in (f.vertices if f.dxftype() == "MESH" else
+                                  [f[i] for i in range(4)])) for f in faces)
+    assert zmax == pytest.approx(2 * pitch + top, rel=1e-6)
+
+
+def test_storeys_in_different_units_exit_1(tmp_path, capsys):
+    metres = plans.write("sliding", str(tmp_path))
+    inches = plans.write_storeys(str(tmp_path), 1)[0]
+    status, out, err = run(plan2dxf, [metres, inches, "-o", str(tmp_path / "m.dxf")], capsys)
+    assert status == cli.EXIT_DATA and out == "" and not (tmp_path / "m.dxf").exists()
+    line, = err.strip().splitlines()
+    assert inches in line and "in in" in line and "in m" in line and "--units" in line
+
+
+def test_layers_tagged_by_storey_are_storeys(tmp_path, capsys):
+    """One plan drawing two storeys on layers L1-... and L2-...: two storeys,
+    each read by its layers' names without the tag; a stair on L1's stair
+    layer gives steps under an opening in the slab."""
+    doc, msp = plan_doc()
+    for tag, (x1, y1) in (("L1", (8.0, 6.0)), ("L2", (6.0, 6.0))):
+        double_room(msp, 0, 0, x1, y1, 0.2, layer=f"{tag}-A-WALL")
+    for x in (1.0, 2.0):                         # a flight of 10 treads 0.28 m deep, +y
+        msp.add_line((x, 1.0), (x, 3.8), dxfattribs={"layer": "L1-A-FLOR-STRS"})
+    for j in range(11):
+        msp.add_line((1.0, 1.0 + 0.28 * j), (2.0, 1.0 + 0.28 * j),
+                     dxfattribs={"layer": "L1-A-FLOR-STRS"})
+    msp.add_line((0, 0), (9, 9), dxfattribs={"layer": "SKETCH"})
+    path = save(doc, tmp_path)
+    status, _, err = run(plan2dxf, [path, "-o", str(tmp_path / "out.dxf")], capsys, quiet=False)
+    assert status == 0, err
+    assert "storeys: 2" in err and "10 treads as steps" in err
+    assert f"ignored: SKETCH: 1 LINE ({plan.UNTAGGED})" in err
+    model = model_of(path)
+    r = model.report
+    assert r["storey_count"] == 2 and r["flights"] == 1
+    assert [len(s["rooms"]) for s in r["storeys"]] == [1, 1]
+    pitch = r["pitch"]
+    assert pitch == pytest.approx(3.3)
+    walls = [f for layer, f in model.faces if layer == "A-WALL" and np.ptp(f[:, 2]) > 0]
+    upper = [f for f in walls if f[:, 2].min() >= pitch - 1e-9]
+    assert upper and all(f[:, 0].max() <= 6.2 + 1e-9 for f in upper)   # L2 is the smaller
+    treads = sorted({float(f[0, 2]) for layer, f in model.faces
+                     if layer == "A-FLOR-STRS" and np.ptp(f[:, 2]) == 0})
+    assert treads == pytest.approx([pitch / 11 * (j + 1) for j in range(10)])

@@ -27,11 +27,19 @@ layer's swing arc or leaf within a wall thickness of it) or an opening
 layer's line is a doorway up to the door head, with the wall closed above
 it; one that glass crosses, or one marked on an opening layer with no swing
 arc in an outside wall, is a window from the sill to the window head, wall
-below and above. Glass drawn along a continuous wall is a window cut into
-it. A gap that nothing bridges stays open to the full height: the walls
-just end there. Glass that stands free (outside every wall) is glazing from
-the floor to the storey height; the two lines of a pane, within 0.1 m of
-each other, make one face.
+below and above. A gap whose lines draw two leaves side by side, offset
+across the wall and staggered along it, with no swing arc, is a sliding
+door, whatever the layer and the wall (`is_sliding`). Glass drawn along a
+continuous wall is a window cut into it. A gap that nothing bridges stays
+open to the full height: the walls just end there. A door swing at no gap
+(a door in a run of glass, or between glass and a wall: the Barcelona
+Pavilion's entrances) draws its own doorway (`free_doors`): the line of
+its shut leaves, carried on to the wall, column or glass that each end
+stops short of; it is open to the door head, with glass above where the
+drawing runs glass across it and nothing (a full-height glass door) where
+the glass stops at it. Glass that stands free (outside every wall) is
+glazing from the floor to the storey height, stopping at such doorways;
+the two lines of a pane, within 0.1 m of each other, make one face.
 
 Columns, floor, ceiling, rooms. Closed outlines (or lines that enclose
 regions) on column layers are extruded to the storey height. The floor is
@@ -40,6 +48,22 @@ walls; the ceiling (at the storey height, facing down) the region of the
 ceiling, roof and overhead-projection layers, else the floor; wall and
 column tops that no ceiling covers are capped. The rooms are the regions
 the walls, openings, columns and glass enclose.
+
+Pools. The closed outlines of pool and water layers, and the regions that
+the floor layers and the walls surround but do not pave (the pavilion's
+two pools, which its tiles stop at), are left out of the floor; a pool's
+floor lies the pool depth below, with sides down to it (depth 0: nothing
+there, a void).
+
+Storeys. Several plans, the lowest first, one plan whose layer names tag
+two or more storeys (L1-A-WALL, L2-A-WALL: `LEVEL_TAG`), or one plan
+repeated, are stacked a storey height and a slab thickness apart (`storeys_to_model`).
+The slab between two storeys is the lower one's ceiling and the upper
+one's floor, less an opening over each stair the lower plan draws (the
+regions its stair layers outline or enclose). Where the stair's lines cut
+it into three or more treads of one size in a row, they become steps that
+rise evenly from the lower floor to the upper one, towards +x (else +y)
+along the flight, so that the tour can walk up them.
 
 Units come from $INSUNITS unless the geometry contradicts it: the walls'
 thickness, the door swings' width and the plan's size are tried in each
@@ -50,6 +74,7 @@ overrides both.
 from __future__ import annotations
 
 import math
+import re
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -76,6 +101,8 @@ GLASS_PAIR_M = 0.1
 PROBE_M = 0.3
 # The narrowest gap between walls that can be an opening (m)
 MIN_OPENING_M = 0.25
+# A door's end meets a wall or glass this far beside its way, when nothing lies on it (m)
+BESIDE_M = 0.15
 # Straight lines are parallel within this angle
 PARALLEL = math.radians(2.0)
 # A wall end's neighbouring edges run back along the wall within this angle
@@ -90,7 +117,8 @@ PLAN_SIZE_RANGE_M = (2.0, 2000.0)
 
 # The layers of the 3D model: name -> ACI colour (samples/dxfkit.py's colours)
 LAYERS = {"A-WALL": 8, "A-WALL-HEAD": 9, "A-WALL-SILL": 9, "A-WALL-JAMB": 9,
-          "A-GLAZ": 140, "A-COLS": 252, "A-FLOR": 40, "A-CLNG": 254}
+          "A-GLAZ": 140, "A-COLS": 252, "A-FLOR": 40, "A-FLOR-EDGE": 40, "A-FLOR-POOL": 150,
+          "A-FLOR-STRS": 42, "A-CLNG": 254}
 INSUNITS_CODES = {name: code for code, name in dxfscene.INSUNITS_NAMES.items()}
 IMPERIAL = {"in", "ft", "mi", "yd", "uin", "mil"}
 
@@ -108,6 +136,9 @@ class Settings:
     heal_tolerance     : line ends this close are joined
     min_room_area      : the smallest enclosed region counted as a room
     arc_angle          : the largest angle (degrees) one straight piece of an arc spans
+    pool_depth         : a pool's floor lies this far below the storey's floor (0: no
+                         floor there at all)
+    slab_thickness     : the slab between one storey's ceiling and the next one's floor
     """
 
     storey_height: float = 3.0
@@ -120,6 +151,8 @@ class Settings:
     heal_tolerance: float = 0.01
     min_room_area: float = 1.0
     arc_angle: float = 15.0
+    pool_depth: float = 0.6
+    slab_thickness: float = 0.3
 
 
 @lru_cache(maxsize=None)
@@ -138,6 +171,7 @@ class Curve:
     points : (n, 2) float; a closed curve repeats its first point last
     arc    : drawn as an arc (an ARC, or a polyline with bulges): a door swing
     radius : an ARC's radius, else None
+    centre : an ARC's centre (2,), else None
     """
 
     role: str
@@ -147,6 +181,7 @@ class Curve:
     closed: bool
     arc: bool
     radius: float | None
+    centre: np.ndarray | None = None
 
     @property
     def line(self) -> LineString:
@@ -169,8 +204,37 @@ class Plan:
     layers_seen: Counter = field(default_factory=Counter)
 
 
-def read_plan(doc, rules: planmap.PlanMap, msgs: cli.Messages, arc_angle: float) -> Plan:
-    """Every curve of the drawing, inserts included, sorted by its layer's role."""
+# A storey's tag at the start of a layer's name (after any external-reference
+# prefix): L1-A-WALL, L02_A-DOOR, LEVEL 2-WALLS, FL3 A-GLAZ, 01-A-WALL
+LEVEL_TAG = re.compile(r"^(?:(?:L|LV|LVL|LEVEL|FL|FLR|FLOOR|STOREY|STORY)[ _-]?(\d{1,3})"
+                       r"|(\d{1,2}))[ _-](?=\S)", re.IGNORECASE)
+UNTAGGED = "no storey tag (the plan's layers are tagged by storey)"
+
+
+def level_of(layer: str) -> tuple[int | None, str]:
+    """A layer's storey tag and its name without it (None and the name when untagged)."""
+    bare = planmap.bare_layer(layer)
+    m = LEVEL_TAG.match(bare)
+    if not m:
+        return None, layer
+    return int(m.group(1) or m.group(2)), bare[m.end():]
+
+
+def plan_levels(doc) -> list[int]:
+    """The storeys that the layer names of a drawing's entities tag, lowest
+    first, when they tag two or more."""
+    layers = {e.dxf.layer for e in doc.modelspace()} | \
+        {e.dxf.layer for block in doc.blocks if not block.name.startswith("*")
+         for e in block}
+    levels = sorted({n for layer in layers for n in [level_of(layer)[0]] if n is not None})
+    return levels if len(levels) >= 2 else []
+
+
+def read_plan(doc, rules: planmap.PlanMap, msgs: cli.Messages, arc_angle: float,
+              level: int | None = None) -> Plan:
+    """Every curve of the drawing, inserts included, sorted by its layer's role;
+    with `level`, only those of the layers tagged with that storey (`LEVEL_TAG`),
+    matched by their names without the tag."""
     from ezdxf import path as ezpath
 
     plan = Plan()
@@ -181,11 +245,19 @@ def read_plan(doc, rules: planmap.PlanMap, msgs: cli.Messages, arc_angle: float)
             continue
         kind = entity.dxftype()
         layer = styles.layer(entity, ctx)
+        named = layer
+        if level is not None:
+            tag, named = level_of(layer)
+            if tag is None:
+                plan.ignored.setdefault(layer, (UNTAGGED, Counter()))[1][kind] += 1
+                continue
+            if tag != level:
+                continue
         is_curve = kind in dxfscene.CURVE_TYPES and kind not in ("XLINE", "RAY") and not (
             kind == "POLYLINE" and (entity.is_poly_face_mesh or entity.is_polygon_mesh))
         if is_curve:
             plan.layers_seen[layer] += 1
-        rule = rules.rule_for(layer, ctx.block if ctx else None, styles.colour(entity, ctx, layer))
+        rule = rules.rule_for(named, ctx.block if ctx else None, styles.colour(entity, ctx, layer))
         if not is_curve or (rule is not None and rule.role == "ignore"):
             label = rule.label if rule is not None and rule.role == "ignore" else "not a curve"
             plan.ignored.setdefault(layer, (label, Counter()))[1][kind] += 1
@@ -230,7 +302,13 @@ def _curve(entity, ctx, role, layer, ezpath, segments) -> Curve | None:
         pts = np.vstack([pts, pts[:1]])
     arc = kind == "ARC" or (kind in ("LWPOLYLINE", "POLYLINE") and entity.has_arc)
     radius = float(entity.dxf.radius) * scale if kind == "ARC" else None
-    return Curve(role, layer, kind, pts, closed, arc, radius)
+    centre = None
+    if kind == "ARC":
+        c = np.array([tuple(entity.ocs().to_wcs(entity.dxf.center))], dtype=np.float64)
+        if ctx is not None:
+            c = c @ ctx.world_from_block[:3, :3] + ctx.world_from_block[3, :3]
+        centre = c[0, :2]
+    return Curve(role, layer, kind, pts, closed, arc, radius, centre)
 
 
 # ---------------------------------------------------------------- units
@@ -560,6 +638,11 @@ class Opening:
     across : the wall's thickness there
     kind   : "door" or "window"
     cut    : a window cut into a continuous wall (not a gap in it)
+    free   : a doorway that its door symbol draws where no wall is (in glass, or
+             between glass and a wall): `mid` is its line, `region` a sliver about it
+    transom: a free doorway with glass drawn across it: glass above the head
+    lintel : a free doorway between walls or columns, glass at neither end: wall above
+    sliding: a doorway whose leaves are drawn side by side, offset (a sliding door)
     """
 
     region: Polygon
@@ -569,6 +652,10 @@ class Opening:
     cut: bool = False
     sill: float = 0.0
     head: float = 0.0
+    free: bool = False
+    transom: bool = False
+    lintel: bool = False
+    sliding: bool = False
 
 
 def wall_ends(poche, tmax: float, grid: float) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
@@ -678,6 +765,158 @@ def _assign(curves: list[Curve], gaps: list[Opening], grid: float) -> tuple[dict
         else:
             away.append(c)
     return by_gap, away
+
+
+# ---------------------------------------------------------------- doors where no wall is
+
+def _merge_collinear(segments: list[np.ndarray], tol: float) -> list[np.ndarray]:
+    """Segments that lie on one line and meet (within tol) joined end to end:
+    the two leaves of a double door."""
+    segs = [s.copy() for s in segments]
+    merged = True
+    while merged:
+        merged = False
+        for i in range(len(segs)):
+            for j in range(i + 1, len(segs)):
+                a, b = segs[i], segs[j]
+                u = a[1] - a[0]
+                length = float(np.hypot(*u))
+                if length == 0.0:
+                    continue
+                u = u / length
+                off = [abs(u[0] * (p - a[0])[1] - u[1] * (p - a[0])[0]) for p in b]
+                if max(off) > tol:
+                    continue
+                s = sorted([0.0, length, float((b[0] - a[0]) @ u), float((b[1] - a[0]) @ u)])
+                ta = sorted((0.0, length))
+                tb = sorted((float((b[0] - a[0]) @ u), float((b[1] - a[0]) @ u)))
+                if tb[0] > ta[1] + tol or ta[0] > tb[1] + tol:
+                    continue
+                segs[i] = np.array([a[0] + s[0] * u, a[0] + s[-1] * u])
+                del segs[j]
+                merged = True
+                break
+            if merged:
+                break
+    return segs
+
+
+def door_lines(curves: list[Curve], per_m: float) -> list[np.ndarray]:
+    """The closed position of each door its swing draws: hinge to the tip of
+    the shut leaf, (2, 2) float; the two leaves of a double door make one.
+
+    A swing is an ARC of a door's width (or half a wide double door's) and
+    of 45 to 180 degrees; of its two ends, the leaf drawn open ends at one
+    (the door layer's lines come nearest it), the shut leaf at the other.
+    """
+    lo, hi = drawing_units.DOOR_WIDTH
+    leaves = [c.line for c in curves if c.radius is None]
+    leaf_union = shapely.unary_union(leaves) if leaves else None
+    out = []
+    for c in curves:
+        if c.radius is None or not 0.4 * lo * per_m <= c.radius <= 1.5 * hi * per_m:
+            continue
+        p0, p1 = c.points[0], c.points[-1]
+        chord = float(np.hypot(*(p1 - p0)))
+        sweep = 2.0 * math.degrees(math.asin(min(1.0, chord / (2.0 * c.radius))))
+        if not 45.0 <= sweep <= 180.0 + 1e-6:
+            continue
+        if leaf_union is not None:
+            shut = p0 if leaf_union.distance(Point(p0)) > leaf_union.distance(Point(p1)) else p1
+        else:
+            shut = p1
+        out.append(np.array([c.centre, shut]))
+    return _merge_collinear(out, 0.05 * per_m)
+
+
+def free_doors(curves: list[Curve], obstacles, glass, reach: float, per_m: float,
+               grid: float) -> tuple[list[Opening], list[Curve]]:
+    """Doorways that door symbols draw where the walls leave no gap for them
+    (module doc: Openings): each shut door's line, carried on at either end
+    to the wall, column or glass it stops short of (at most `reach` away),
+    when both ends meet one. Returns them and the curves still at no doorway.
+    One with glass at neither end (a gap the walls' ends did not show) gets
+    a lintel: wall above its head."""
+    if not curves or obstacles.is_empty:
+        return [], list(curves)
+    shapely.prepare(obstacles)
+    out, used = [], set()
+    for line in door_lines(curves, per_m):
+        u = line[1] - line[0]
+        length = float(np.hypot(*u))
+        if length == 0.0:
+            continue
+        u = u / length
+        ends = []
+        for p, d in ((line[0], -u), (line[1], u)):
+            start = p - d * min(length / 4.0, 0.05 * per_m)
+            ray = LineString([start, p + reach * d])
+            hit = ray.intersection(obstacles)
+            if hit.is_empty:
+                # else the nearest thing just beside its way (glass between mullions
+                # drawn on a layer of no use)
+                hit = ray.buffer(BESIDE_M * per_m, cap_style="flat").intersection(obstacles)
+                if hit.is_empty:
+                    ends.append(None)
+                    continue
+            pts = np.asarray(shapely.get_coordinates(hit))
+            ends.append(p + float(max(((pts - p) @ d).min(), 0.0)) * d)
+        if ends[0] is None or ends[1] is None:
+            continue
+        mid = np.array([ends[0], ends[1]])
+        width = float(np.hypot(*(mid[1] - mid[0])))
+        sliver = LineString(mid).buffer(grid, cap_style="flat")
+        inner = LineString([mid[0] + 0.1 * width * u, mid[1] - 0.1 * width * u])
+        transom = glass is not None and not glass.is_empty and \
+            glass.intersection(inner.buffer(GLASS_PAIR_M * per_m)).length > 0.5 * inner.length
+        in_glass = glass is not None and not glass.is_empty and any(
+            glass.distance(Point(e)) <= BESIDE_M * per_m for e in mid)
+        out.append(Opening(sliver, mid, 0.0, kind="door", free=True, transom=transom,
+                           lintel=not in_glass and not transom))
+        zone = LineString(mid).buffer(length)
+        used.update(i for i, c in enumerate(curves) if zone.covers(c.line))
+    return out, [c for i, c in enumerate(curves) if i not in used]
+
+
+def _inner(mid: np.ndarray, margin: float) -> LineString:
+    """The line p -> q less `margin` at either end (at least its middle third)."""
+    p, q = mid
+    length = float(np.hypot(*(q - p)))
+    m = min(margin, length / 3.0)
+    u = (q - p) / length if length else np.zeros(2)
+    return LineString([p + m * u, q - m * u])
+
+
+def is_sliding(g: Opening, curves: list[Curve], grid: float) -> bool:
+    """Whether the curves in a gap draw a sliding door: two leaves, lines
+    along the gap each over a quarter to 0.85 of its width, offset from each
+    other across the wall and staggered along it (one starts at least a
+    tenth of the width after the other, before or where that one ends); no
+    swing arc. A pane or sill drawn across the whole width is no leaf."""
+    if any(c.arc for c in curves):
+        return False
+    p, q = g.mid
+    width = float(np.hypot(*(q - p)))
+    if width == 0.0:
+        return False
+    u = (q - p) / width
+    v = np.array([-u[1], u[0]])
+    zone = g.region.buffer(grid + 0.25 * g.across)
+    spans = []
+    for c in curves:
+        for piece in _lines(c.line.intersection(zone)):
+            pts = np.asarray(piece.coords)
+            for a, b in zip(pts[:-1], pts[1:]):
+                d = b - a
+                length = float(np.hypot(*d))
+                if length < 0.2 * width or \
+                        abs(u[0] * d[1] - u[1] * d[0]) > math.sin(PARALLEL) * length:
+                    continue
+                s0, s1 = sorted((float((a - p) @ u) / width, float((b - p) @ u) / width))
+                spans.append((s0, s1, float((0.5 * (a + b) - p) @ v)))
+    leaves = [s for s in spans if 0.25 <= s[1] - s[0] <= 0.85]
+    return any(b[0] - a[0] >= 0.1 and b[0] <= a[1] + 0.05 and abs(a[2] - b[2]) > 2.0 * grid
+               for a in leaves for b in leaves)
 
 
 # ---------------------------------------------------------------- free glass
@@ -910,20 +1149,34 @@ def bridge(curves: dict, poche, columns, settings: Settings, per_m: float,
     glazed = {i for i, g in enumerate(gaps)
               if glass and g.region.buffer(-grid).intersects(glass_union)}
     bridged = [i for i in range(len(gaps)) if i in glazed or i in doors or i in marks]
+    # Door symbols at no gap: doorways where they stand (in glass, or between
+    # glass and a wall)
+    away = doors_away + marks_away
+    stops = shapely.unary_union([poche, columns, glass_union.buffer(grid)]
+                                + [gaps[i].region for i in bridged])
+    free, away = free_doors(away, stops, glass_union, tmax, per_m, grid)
     # Glass outside every wall and opening stands free
     taken = shapely.unary_union([poche.buffer(grid)] + [gaps[i].region.buffer(grid)
                                                         for i in bridged]
-                                + [o.region.buffer(grid) for o in cut])
+                                + [o.region.buffer(grid) for o in cut]
+                                + [_inner(o.mid, GLASS_PAIR_M * per_m).buffer(
+                                    GLASS_PAIR_M * per_m, cap_style="flat") for o in free])
     panes = pane_lines(_lines(glass_union.difference(taken)), GLASS_PAIR_M * per_m) \
         if glass else []
     enclosure = shapely.unary_union([poche, columns] + [gaps[i].region for i in bridged]
                                     + [o.region for o in cut]
-                                    + [LineString(p).buffer(grid) for p in panes])
+                                    + [LineString(p).buffer(grid) for p in panes]
+                                    + [o.region for o in free])
     # Each bridged gap a door or a window, with its heights
     filled = _filled(enclosure)
     for i in bridged:
         g = gaps[i]
-        if i in glazed:
+        g.sliding = is_sliding(g, doors.get(i, []) + marks.get(i, []) +
+                               [c for c in curves.get("glazing", [])
+                                if g.region.buffer(grid).intersects(c.line)], grid)
+        if g.sliding:
+            g.kind = "door"
+        elif i in glazed:
             g.kind = "window"
         elif i in doors or any(c.arc for c in marks.get(i, [])):
             g.kind = "door"
@@ -931,20 +1184,43 @@ def bridge(curves: dict, poche, columns, settings: Settings, per_m: float,
             g.kind = "window" if _exterior(g, filled, PROBE_M * per_m) else "door"
     for o in cut:
         o.kind = "window"
-    openings = [gaps[i] for i in bridged] + cut
+    openings = [gaps[i] for i in bridged] + cut + free
     top = settings.storey_height
     for o in openings:
         sill, head = (0.0, settings.door_head) if o.kind == "door" else \
             (settings.sill, settings.window_head)
         o.sill, o.head = min(sill, top) * per_m, min(head, top) * per_m
     return Bridged(poche, openings, [g.region for i, g in enumerate(gaps) if i not in bridged],
-                   panes, enclosure, doors_away + marks_away)
+                   panes, enclosure, away)
 
 
-def plan_to_model(doc, name: str, settings: Settings, rules: planmap.PlanMap,
-                  units_override: str | None, msgs: cli.Messages) -> Model:
-    """The storey a plan draws, as faces (module doc)."""
-    plan = read_plan(doc, rules, msgs, settings.arc_angle)
+@dataclass
+class Storey:
+    """One storey built from its plan, in plan units, its floor at z = 0.
+
+    faces   : walls, openings, glass, columns, caps, pools (no floor or ceiling)
+    floor   : the floor's region (less the pools); ceiling : the ceiling's region
+    stairs  : the stair regions; treads : for each, its treads (Polygons) or []
+    """
+
+    units: UnitsChoice
+    faces: list[tuple[str, np.ndarray]]
+    floor: shapely.Geometry
+    ceiling: shapely.Geometry
+    stairs: list[Polygon]
+    treads: list[list[Polygon]]
+    report: dict
+    grid: float
+
+
+def build_storey(doc, name: str, settings: Settings, rules: planmap.PlanMap,
+                 units_override: str | None, msgs: cli.Messages,
+                 level: int | None = None) -> Storey:
+    """The storey one plan draws (module doc), its floor at z = 0; with `level`,
+    the storey its layers tagged so draw."""
+    plan = read_plan(doc, rules, msgs, settings.arc_angle, level)
+    if level is not None:
+        name = f"{name} (storey {level}'s layers)"
     if not plan.curves.get("wall"):
         seen = ", ".join(f"{layer} ({n})" for layer, n in sorted(plan.layers_seen.items())) \
             or "none"
@@ -965,34 +1241,53 @@ def plan_to_model(doc, name: str, settings: Settings, rules: planmap.PlanMap,
     columns = _clean(regions(curves.get("column", []), grid).difference(walls.poche), grid)
     b = bridge(curves, walls.poche, columns, settings, per_m, grid)
 
-    # Rooms, floor and ceiling
+    # Rooms, floor, pools and ceiling
     min_area = settings.min_room_area * per_m * per_m
     rooms = [r for poly in _polygons(b.enclosure) for hole in poly.interiors
              for r in _polygons(Polygon(hole).difference(b.enclosure)) if r.area >= min_area]
     bounds = shapely.unary_union([b.poche.boundary, *(LineString(p) for p in b.panes)])
     drawn = regions(curves.get("floor", []), grid, bounds)
     floor = _clean(shapely.unary_union([drawn, _filled(b.enclosure)]), grid)
+    solid = shapely.unary_union([b.poche, columns])
+    pools_drawn = regions(curves.get("pool", []), grid)
+    voids = [] if drawn.is_empty else [
+        r for poly in _polygons(floor) for hole in poly.interiors
+        for r in _polygons(Polygon(hole).difference(floor)) if r.area >= min_area]
+    water = _clean(shapely.unary_union([pools_drawn, *voids]).difference(solid), grid)
+    floor = _clean(floor.difference(water), grid)
     ceiling = regions(curves.get("ceiling", []), grid)
     ceiling_from = "ceiling layers" if not ceiling.is_empty else "the floor"
     if ceiling.is_empty:
         ceiling = floor
+    stairs, treads = stair_regions(curves.get("stair", []), grid)
 
-    # The faces: walls, openings, glass, columns, tops, floor and ceiling
-    body = _clean(shapely.unary_union([b.poche] + [o.region for o in b.openings]), grid)
-    faces: list[tuple[str, np.ndarray]] = list(_wall_faces(body, b.openings, top, grid))
-    for o in b.openings:
+    # The faces: walls, openings, glass, columns, tops and pools
+    walled = [o for o in b.openings if not o.free]
+    body = _clean(shapely.unary_union([b.poche] + [o.region for o in walled]), grid)
+    faces: list[tuple[str, np.ndarray]] = list(_wall_faces(body, walled, top, grid))
+    for o in walled:
         faces += list(_opening_faces(o, b.poche, top, grid))
+    faces += [("A-GLAZ", _vertical(o.mid[0], o.mid[1], o.head, top)) for o in b.openings
+              if o.free and o.transom and o.head < top]
+    for o in b.openings:
+        if o.free and o.lintel and o.head < top:
+            lintel = LineString(o.mid).buffer(settings.wall_thickness * per_m / 2.0,
+                                              cap_style="flat", join_style="mitre")
+            faces += [("A-WALL-HEAD", _vertical(p, q, o.head, top)) for p, q in _ring_edges(lintel)]
+            faces += [("A-WALL-HEAD", f) for f in _horizontal(lintel, o.head, up=False)]
     faces += [("A-GLAZ", _vertical(p, q, 0.0, top)) for p, q in b.panes]
     faces += [("A-COLS", _vertical(p, q, 0.0, top)) for p, q in _ring_edges(columns)]
     faces += [("A-WALL", f) for f in _horizontal(body.difference(ceiling), top, up=True)]
     faces += [("A-COLS", f) for f in _horizontal(columns.difference(ceiling), top, up=True)]
-    faces += [("A-FLOR", f) for f in _horizontal(floor, 0.0, up=True)]
-    faces += [("A-CLNG", f) for f in _horizontal(ceiling, top, up=False)]
+    depth = settings.pool_depth * per_m
+    if depth > 0.0:
+        faces += [("A-FLOR-POOL", f) for f in _horizontal(water, -depth, up=True)]
+        faces += [("A-FLOR-POOL", _vertical(q, p, -depth, 0.0)) for p, q in _ring_edges(water)]
 
     # What it took: the wall lines on a wall's face (or a single line's wall), and the rest
     used_region = shapely.unary_union([b.poche.boundary.buffer(2.0 * tol),
                                        walls.single.buffer(2.0 * tol)] +
-                                      [o.region.buffer(2.0 * tol) for o in b.openings])
+                                      [o.region.buffer(2.0 * tol) for o in walled])
     total, used = _lengths_by_layer(curves["wall"], used_region)
     kinds = Counter(o.kind for o in b.openings)
     cut = sum(1 for o in b.openings if o.cut)
@@ -1000,17 +1295,150 @@ def plan_to_model(doc, name: str, settings: Settings, rules: planmap.PlanMap,
         "roles": plan.roles, "ignored": plan.ignored, "unmatched": dict(plan.unmatched),
         "wall_length": total, "wall_length_used": used, "healing": walls.counts,
         "doors": kinds["door"], "windows": kinds["window"] - cut, "windows_cut": cut,
+        "doors_free": sum(1 for o in b.openings if o.free),
+        "doors_sliding": sum(1 for o in b.openings if o.sliding),
         "open_gaps": len(b.open_gaps), "openings": b.openings, "open_gap_regions": b.open_gaps,
         "panes": len(b.panes),
         "pane_length": sum(float(np.hypot(*(q - p))) for p, q in b.panes),
         "columns": len(_polygons(columns)),
         "rooms": sorted(rooms, key=lambda r: -r.area),
+        "pools": sorted(_polygons(water), key=lambda r: -r.area),
+        "pools_drawn": len(_polygons(pools_drawn)),
         "floor_from": ("floor layers and " if not drawn.is_empty else "") +
                       "the outline of the walls",
         "ceiling_from": ceiling_from, "floor_area": floor.area, "ceiling_area": ceiling.area,
         "markers_away": _by_layer(b.away),
-        "faces": Counter(layer for layer, _ in faces),
     }
+    return Storey(units, faces, floor, ceiling, stairs, treads, report, grid)
+
+
+def stair_regions(curves: list[Curve], grid: float) -> tuple[list[Polygon], list[list[Polygon]]]:
+    """The stairs a plan draws: each region the stair lines outline or
+    enclose, and its treads: the pieces its lines cut it into, when there
+    are at least three of them, in a row, of about one size."""
+    whole = regions(curves, grid)
+    stairs = sorted(_polygons(whole), key=lambda p: (p.bounds[0], p.bounds[1]))
+    lines = [c.points for c in curves if not c.closed] + \
+        [c.points for c in curves if c.closed]
+    faces = list(polygonize(_node(lines, grid))) if lines else []
+    treads = []
+    for st in stairs:
+        inside = [f for f in faces if f.area < 0.5 * st.area and
+                  st.buffer(2.0 * grid).covers(f)]
+        areas = np.array([f.area for f in inside])
+        if len(inside) < 3 or areas.max() > 2.0 * np.median(areas):
+            treads.append([])
+            continue
+        c = np.array([f.centroid.coords[0] for f in inside])
+        axis = np.linalg.svd(c - c.mean(0))[2][0]
+        if axis[0] < -1e-9 or (abs(axis[0]) <= 1e-9 and axis[1] < 0.0):
+            axis = -axis
+        order = np.argsort((c - c.mean(0)) @ axis, kind="stable")
+        treads.append([inside[i] for i in order])
+    return stairs, treads
+
+
+def _stair_faces(treads: list[Polygon], z0: float, rise: float, up_to: float, grid: float):
+    """(layer, face) of a flight of steps: tread i (from the bottom) at
+    z0 + (i + 1) rise, its riser from the tread below, its sides down to z0,
+    and the last riser up to `up_to` (where the slab's edge takes over)."""
+    n = len(treads)
+    for i, t in enumerate(treads):
+        h = z0 + (i + 1) * rise
+        yield from (("A-FLOR-STRS", f) for f in _horizontal(t, h, up=True))
+        for p, q in _ring_edges(t):
+            mid = Point(0.5 * (p + q))
+            if i > 0 and treads[i - 1].distance(mid) <= 2.0 * grid:
+                yield "A-FLOR-STRS", _vertical(p, q, h - rise, h)          # riser
+            elif i + 1 < n and treads[i + 1].distance(mid) <= 2.0 * grid:
+                continue                                                  # under the next
+            elif i + 1 == n and _faces_last(t, treads, p, q, grid):
+                yield "A-FLOR-STRS", _vertical(p, q, z0, h)
+                if up_to > h:
+                    yield "A-FLOR-STRS", _vertical(q, p, h, up_to)       # the last riser
+            else:
+                yield "A-FLOR-STRS", _vertical(p, q, z0, h)
+
+
+def _faces_last(t: Polygon, treads: list[Polygon], p, q, grid: float) -> bool:
+    """Whether edge p -> q of the top tread is its back (the far side from the one below)."""
+    if len(treads) < 2:
+        return False
+    below = np.asarray(treads[-2].centroid.coords[0])
+    mine = np.asarray(t.centroid.coords[0])
+    run = mine - below
+    mid = 0.5 * (np.asarray(p) + np.asarray(q))
+    edge = np.asarray(q) - np.asarray(p)
+    n = np.array([edge[1], -edge[0]])
+    return bool(n @ run > 0.9 * np.hypot(*n) * np.hypot(*run) and (mid - mine) @ run > 0.0)
+
+
+def plan_to_model(doc, name: str, settings: Settings, rules: planmap.PlanMap,
+                  units_override: str | None, msgs: cli.Messages, repeat: int = 1) -> Model:
+    """The storey a plan draws as faces (module doc); `repeat` stacks it that many times."""
+    return storeys_to_model([(doc, name)], settings, rules, units_override, msgs, repeat)
+
+
+def storeys_to_model(plans: list, settings: Settings, rules: planmap.PlanMap,
+                     units_override: str | None, msgs: cli.Messages, repeat: int = 1) -> Model:
+    """The storeys that plans draw, (doc, name) each from the bottom up, stacked
+    (module doc: Storeys); one plan with `repeat` N is N storeys alike."""
+    built, names = [], []
+    for doc, name in plans:
+        for level in plan_levels(doc) or [None]:
+            built.append(build_storey(doc, name, settings, rules, units_override, msgs, level))
+            names.append(name)
+    units = built[0].units
+    for name, st in zip(names[1:], built[1:]):
+        if st.units.units != units.units:
+            raise cli.StageError(
+                f"{name}: this storey's plan is in {st.units.units} but the first one's in "
+                f"{units.units}; give --units NAME")
+    if repeat > 1 and len(built) > 1:
+        raise cli.StageError(f"{names[0]}: its layers are tagged by storey already; --storeys "
+                             "stacks a plan of one storey", cli.EXIT_USAGE)
+    storeys = [st for st in built for _ in range(repeat)] if len(built) == 1 else built
+    per_m = 1.0 / jsonl.UNITS_M.get(units.units, 1.0)
+    height = settings.storey_height * per_m
+    pitch = height + settings.slab_thickness * per_m
+    faces: list[tuple[str, np.ndarray]] = []
+    flights = 0
+    stair_report = []
+    for k, st in enumerate(storeys):
+        z = k * pitch
+        faces += [(layer, f + (0.0, 0.0, z)) for layer, f in st.faces]
+        grid = st.grid
+        below = storeys[k - 1] if k > 0 else None
+        above = storeys[k + 1] if k + 1 < len(storeys) else None
+        # The floor: the ground's, or the slab over the storey below, less the stairs' openings
+        holes = shapely.unary_union(below.stairs) if below is not None else Polygon()
+        if below is None:
+            faces += [("A-FLOR", f) for f in _horizontal(st.floor, 0.0, up=True)]
+        else:
+            slab = _clean(shapely.unary_union([below.ceiling, st.floor]).difference(holes), grid)
+            faces += [("A-CLNG", f) for f in _horizontal(slab, z - pitch + height, up=False)]
+            faces += [("A-FLOR", f) for f in _horizontal(slab, z, up=True)]
+            if pitch > height:
+                faces += [("A-FLOR-EDGE", _vertical(p, q, z - pitch + height, z))
+                          for p, q in _ring_edges(slab)]
+        if above is None:
+            faces += [("A-CLNG", f) for f in _horizontal(st.ceiling, z + height, up=False)]
+        # Steps up to the storey above, where the stair's treads are drawn
+        for region, treads in zip(st.stairs, st.treads):
+            if above is None:
+                continue
+            if treads:
+                rise = pitch / (len(treads) + 1)
+                faces += list(_stair_faces(treads, z, rise, z + height, grid))
+                flights += 1
+            stair_report.append((k, len(treads), region.area))
+    report = dict(built[0].report)
+    report["faces"] = Counter(layer for layer, _ in faces)
+    report["storeys"] = [st.report for st in storeys]
+    report["storey_count"] = len(storeys)
+    report["stairs"] = stair_report
+    report["flights"] = flights
+    report["pitch"] = pitch
     return Model(units, faces, report)
 
 
@@ -1050,12 +1478,34 @@ def _is_vertical(face: np.ndarray) -> bool:
 
 
 def describe(model: Model, settings: Settings) -> list[str]:
-    """plan2dxf's summary lines: units, layers, healing, openings, rooms, what was left out."""
-    r = model.report
-    mpu = jsonl.UNITS_M.get(model.units.units, 1.0)
+    """plan2dxf's summary lines: units, layers, healing, openings, rooms, what was left out;
+    for each storey drawn by a plan of its own."""
     lines = []
     if model.units.note:
         lines.append(f"units: {model.units.note}")
+    reports = model.report.get("storeys", [model.report])
+    distinct = list({id(r): r for r in reports}.values())
+    for k, r in enumerate(distinct):
+        said = _describe_storey(r, model, settings)
+        lines += [f"storey {k + 1}: {line}" for line in said] if len(distinct) > 1 else said
+    mpu = jsonl.UNITS_M.get(model.units.units, 1.0)
+    n = model.report.get("storey_count", 1)
+    if n > 1:
+        lines.append(f"storeys: {n}" + (" alike" if len(distinct) == 1 else "") +
+                     f", one every {model.report['pitch'] * mpu:.3g} m (storey height "
+                     f"{settings.storey_height:g} m and a slab {settings.slab_thickness:g} m)")
+    for k, treads, area in model.report.get("stairs", []):
+        lines.append(f"stair on storey {k + 1}: opening of {area * mpu * mpu:.1f} m^2 in the "
+                     "slab above" + (f", {treads} treads as steps up to it" if treads else
+                                     " (no treads drawn: no steps)"))
+    lines.append("faces: " + ", ".join(f"{layer} {n}" for layer, n in
+                                       sorted(model.report["faces"].items())))
+    return lines
+
+
+def _describe_storey(r: dict, model: Model, settings: Settings) -> list[str]:
+    mpu = jsonl.UNITS_M.get(model.units.units, 1.0)
+    lines = []
     by_role: dict[str, list[str]] = defaultdict(list)
     for layer, (label, role) in sorted(r["roles"].items()):
         by_role[role].append(layer)
@@ -1072,7 +1522,9 @@ def describe(model: Model, settings: Settings) -> list[str]:
                          "or an overshoot)")
     for what, n in sorted(r["healing"].items()):
         lines.append(f"healed: {what}: {n}")
-    lines.append(f"openings: {r['doors']} doors, {r['windows'] + r['windows_cut']} windows "
+    lines.append(f"openings: {r['doors']} doors ({r['doors_free']} drawn where no wall is, in "
+                 f"glass or between glass and a wall; {r['doors_sliding']} sliding), "
+                 f"{r['windows'] + r['windows_cut']} windows "
                  f"({r['windows_cut']} cut into a continuous wall), {r['open_gaps']} gaps "
                  "with nothing to bridge them left open")
     if r["panes"]:
@@ -1085,6 +1537,13 @@ def describe(model: Model, settings: Settings) -> list[str]:
                  f"{settings.min_room_area:g} m^2" +
                  (f" ({', '.join(f'{a * mpu * mpu:.1f}' for a in areas[:12])}"
                   f"{', ...' if len(areas) > 12 else ''} m^2)" if areas else ""))
+    if r["pools"]:
+        pools = [p.area * mpu * mpu for p in r["pools"]]
+        lines.append(f"pools: {len(pools)} ({', '.join(f'{a:.1f}' for a in pools)} m^2; "
+                     f"{r['pools_drawn']} drawn on pool layers, the others unpaved regions the "
+                     "floor layers surround), " +
+                     (f"their floor {settings.pool_depth:g} m down" if settings.pool_depth > 0
+                      else "no floor"))
     lines.append(f"floor from {r['floor_from']} ({r['floor_area'] * mpu * mpu:.1f} m^2), "
                  f"ceiling at {settings.storey_height:g} m from {r['ceiling_from']} "
                  f"({r['ceiling_area'] * mpu * mpu:.1f} m^2)")
@@ -1095,7 +1554,6 @@ def describe(model: Model, settings: Settings) -> list[str]:
         lines.append(f"ignored: {layer}: {_counted(kinds)} ({label})")
     for layer, kinds in sorted(r["unmatched"].items()):
         lines.append(f"ignored: {layer}: {_counted(kinds)} (no rule matches the layer)")
-    lines.append("faces: " + ", ".join(f"{layer} {n}" for layer, n in sorted(r["faces"].items())))
     return lines
 
 
@@ -1104,4 +1562,5 @@ def _counted(kinds: Counter) -> str:
 
 
 __all__ = ["Settings", "default_rules", "read_plan", "choose_units", "build_walls",
-           "plan_to_model", "model_dxf", "describe", "Model", "LAYERS"]
+           "plan_to_model", "storeys_to_model", "build_storey", "model_dxf", "describe",
+           "Model", "Storey", "LAYERS"]
