@@ -32,7 +32,9 @@ DESCRIPTION
       and the template's level presets;
     - adaptive refinement as the paper does it: the coarse polygons while
       moving; standing still, the radiosity patches blended in over 50
-      frames;
+      frames, then anti-aliasing, one jittered sample a frame accumulated
+      as render's are (up to 64), then no drawing until something changes
+      (render's diagonal choice and subdivision of patches are not done);
     - a map inset with the cells at the eye's height (the eye's cell in
       yellow) and the eye (red) with its gaze;
     - "play path" plays the viewer path frame by frame, with render's

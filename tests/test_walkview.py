@@ -3,16 +3,20 @@ driven by Playwright at /usr/bin/chromium).
 
 On the office sample the page must load without a console error, draw the
 eye's cell's PVS and nothing else, match render's frame at a path
-viewpoint, dim one circuit's room and no other, walk at eye height without
-passing through a wall, and report its frame time over 300 frames with and
-without PVS culling.
+viewpoint, refine toward render's anti-aliased frame when standing still,
+dim one circuit's room and no other, walk at eye height without passing
+through a wall, and report its frame time over 300 frames with and without
+PVS culling.
 
 The image bound: at a path frame where the viewer moves (the coarse level),
 the page's capture and render's PNG (same camera, same circuit levels,
 exposure 0) differ by a mean of at most 0.002 and an RMS of at most 0.02
 (OpenImageIO's compare, channels 0..1), and at most 0.2% of the pixels by
 more than 0.1: the two rasterisers' edges and depth ties differ, their
-shading does not.
+shading does not. At a stop, once render anti-aliases, the page's refined
+image keeps the same mean and RMS bounds and is closer to render's frame
+than the coarse image it draws while moving (render's diagonal choice and
+subdivision of the patches are the rest of the difference).
 """
 from __future__ import annotations
 
@@ -100,7 +104,9 @@ def test_server_hands_out_the_page_three_the_model_and_the_path(threeroom):
         assert np.array_equal(np.reshape(frames[f]["view"], (4, 4)).T, cam.camera_from_world)
         assert np.array_equal(np.reshape(frames[f]["projection"], (4, 4)).T, cam.clip_from_camera)
         assert frames[f]["levels"] == list(states[f].levels)
-        assert (frames[f]["level"], frames[f]["blend"]) == (states[f].level, states[f].blend)
+        assert (frames[f]["level"], frames[f]["blend"], frames[f]["samples"]) == \
+            (states[f].level, states[f].blend, states[f].samples)
+    assert max(f["samples"] for f in frames) > 1          # a stop is anti-aliased
 
 
 def test_listens_on_the_loopback_only(threeroom):
@@ -233,6 +239,43 @@ def test_screenshot_matches_renders_frame(page, office, tmp_path):
     assert result.nfail <= FAIL_SHARE * ours.shape[0] * ours.shape[1], result.nfail
 
 
+def _compare(ours: np.ndarray, theirs: str):
+    return oiio.ImageBufAlgo.compare(oiio.ImageBuf(np.ascontiguousarray(ours)),
+                                     oiio.ImageBuf(theirs), FAIL_AT, FAIL_AT / 5)
+
+
+@pytest.mark.slow
+def test_standing_still_refines_toward_renders_refined_frame(page, office, tmp_path):
+    """At a stop, late enough for anti-aliasing, the page's refined image (the fine level,
+    jittered samples accumulated as render's schedule asks) is closer to render's frame
+    than the coarse image the page draws while moving, and within the moving bound."""
+    stem, site = office
+    states = refine.schedule(site.walk, site.walk.frames(), site.df.circuits)
+    stop = [s for s in states if s.samples > 1]
+    frame = next(s.frame for s, after in zip(stop, stop[1:] + [None])
+                 if after is None or after.frame != s.frame + 1)   # the first stop's last frame
+    assert render.main(["-q", stem + ".display", stem + ".path", "--frames",
+                        f"{frame}:{frame + 1}", "--size", "640x480", "--exposure", "0",
+                        "-o", str(tmp_path / "render.%04d.png")]) == 0
+    theirs = str(tmp_path / f"render.{frame:04d}.png")
+    page.evaluate(f"() => window.walk.showPathFrame({frame}, 0)")
+    moving = _capture(page, tmp_path)
+    info = page.evaluate(f"() => window.walk.showPathFrame({frame})")
+    refined = _capture(page, tmp_path)
+    assert (info["level"], info["blend"], info["samples"]) == ("fine", 1, states[frame].samples)
+    far, near = _compare(moving, theirs), _compare(refined, theirs)
+    assert near.rms_error < far.rms_error and near.meanerror < far.meanerror, (near, far)
+    assert near.meanerror <= MEAN_BOUND and near.rms_error <= RMS_BOUND, near.rms_error
+    # Anti-aliased: thin features that one sample per pixel breaks up are whole again,
+    # so fewer pixels differ by more than FAIL_AT
+    assert near.nfail < far.nfail, (near.nfail, far.nfail)
+    warnings.warn(f"walkview against render at stop frame {frame} ({info['samples']} samples), "
+                  f"640x480: refined mean {near.meanerror:.5f}, RMS {near.rms_error:.5f}, "
+                  f"{near.nfail} pixels off by > {FAIL_AT}; moving (coarse) mean "
+                  f"{far.meanerror:.5f}, RMS {far.rms_error:.5f}, {far.nfail} pixels",
+                  stacklevel=1)
+
+
 def _circuit_light(site: walkview.Site, frames: list[int]) -> np.ndarray:
     """(frames, circuits): each circuit's mean colour, at the path's levels, over the pixels
     of each frame's coarse view (from render's rasteriser's triangle ids)."""
@@ -350,18 +393,26 @@ def _hits(mesh: refine.Mesh, origin: np.ndarray, direction: np.ndarray) -> np.nd
 
 @pytest.mark.slow
 def test_frame_time_over_300_frames_with_and_without_pvs(page, office):
+    """Reports (never asserts) the frame time at 1280x720: 300 moving path frames with and
+    without PVS culling, and a stop's first frames as they refine (the fine level blended
+    in, then anti-aliasing samples, one a frame)."""
     _, site = office
     start = _moving_frames(site)[0]
+    states = refine.schedule(site.walk, site.walk.frames(), site.df.circuits)
+    stop = next(s.frame for s in states if s.level)
+    refining = next(s.frame for s in states[stop:] if not s.level) - stop
     page.evaluate("async () => { await window.walk.resize(1280, 720); }")
     try:
         culled = page.evaluate(f"() => window.walk.bench(300, {{pvs: true, from: {start}}})")
         whole = page.evaluate(f"() => window.walk.bench(300, {{pvs: false, from: {start}}})")
+        still = page.evaluate(f"() => window.walk.bench({refining}, {{from: {stop}}})")
     finally:
         page.evaluate("async () => { await window.walk.resize(640, 480); }")
     assert culled["triangles"] < whole["triangles"]
-    assert culled["ms"] > 0 and whole["ms"] > 0
+    assert culled["ms"] > 0 and whole["ms"] > 0 and still["ms"] > 0
     warnings.warn(f"walkview frame time, office at 1280x720 over 300 path frames (software "
                   f"WebGL): {culled['ms']:.1f} ms ({culled['fps']:.1f} fps, "
                   f"{culled['triangles']:.0f} triangles) with PVS culling, {whole['ms']:.1f} ms "
-                  f"({whole['fps']:.1f} fps, {whole['triangles']:.0f} triangles) without",
-                  stacklevel=1)
+                  f"({whole['fps']:.1f} fps, {whole['triangles']:.0f} triangles) without; "
+                  f"standing still, {still['ms']:.1f} ms ({still['fps']:.1f} fps) over the "
+                  f"{refining} frames of a stop's blend and anti-aliasing", stacklevel=1)

@@ -9,8 +9,9 @@ elsewhere at run time.
 A path is sampled here, once per canvas size, by the same code render uses:
 each frame's camera (`viewer.camera_at`: the pose, and a near plane kept
 clear of the eye's cell walls) and its state in the adaptive refinement
-(`refine.schedule`: circuit levels, level and blend), so that the page
-shows a path's frame with render's very camera and levels.
+(`refine.schedule`: circuit levels, level, blend and anti-aliasing
+samples), so that the page shows a path's frame with render's very camera,
+levels and refinement step.
 
 Routes: / (the page), /walkview.js, /walkview.css, /three/... (three.js's
 build/ and examples/jsm/ folders), /model.glb, /path.json?width=W&height=H
@@ -54,7 +55,8 @@ def three_missing() -> str | None:
 def path_frames(df: display_format.DisplayFile, walk: path_format.Path, width: int,
                 height: int, blend_frames: int = refine.BLEND_FRAMES) -> dict:
     """The path as the page plays it: per frame t, eye, gaze, view and projection
-    matrices (4 x 4, column-major, as WebGL takes them), circuit levels, level and blend."""
+    matrices (4 x 4, column-major, as WebGL takes them), circuit levels, level, blend and
+    anti-aliasing samples."""
     times = walk.frames()
     states = refine.schedule(walk, times, df.circuits, blend_frames)
     frames = []
@@ -65,7 +67,7 @@ def path_frames(df: display_format.DisplayFile, walk: path_format.Path, width: i
                        "view": cam.camera_from_world.T.ravel().tolist(),
                        "projection": cam.clip_from_camera.T.ravel().tolist(),
                        "levels": list(state.levels), "level": state.level,
-                       "blend": state.blend})
+                       "blend": state.blend, "samples": state.samples})
     return {"name": walk.name, "fps": walk.fps, "width": width, "height": height,
             "frames": frames}
 

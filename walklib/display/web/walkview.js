@@ -11,12 +11,25 @@
 // sRGB curve.
 //
 // Each frame draws only the potentially visible set of the cell holding
-// the eye (found by descending the partition tree), polygon by polygon in
-// the order render draws them. While the viewer moves, the coarse level is
-// drawn; standing still, the fine level (the radiosity patches) is blended
-// in over 50 frames (drawn over the coarse image with a growing weight). A
+// the eye (found by descending the partition tree), in one draw call per
+// level: an index buffer rewritten only when the eye changes cell, its
+// polygons nearest the cell's centre first, so that less of what lies
+// behind them is shaded. While the viewer moves,
+// the coarse level is drawn straight to the canvas. Standing still, the
+// page refines as render does (walklib/display/refine.py): the coarse and
+// fine (radiosity patch) images are each drawn once and kept, the fine one
+// blended in over 50 frames; then one jittered linear image of the fine
+// level a frame (render's Halton offsets and Gaussian filter weights) is
+// added into a float accumulator, up to 64 samples (anti-aliasing); then
+// nothing is drawn until the view, the levels or the exposure change. A
 // viewer path (/path.json, sampled by the server with render's own cameras
-// and refinement schedule) plays frame by frame.
+// and refinement schedule, samples included) plays frame by frame.
+//
+// In software WebGL (SwiftShader) a frame costs what its fragments cost:
+// the sRGB curve is most of a fragment's shading and a texture read of a
+// whole screen costs about half of a frame, so the moving frame is one pass
+// with the curve in it, and the passes over whole screens come only while
+// standing.
 //
 // window.walk is the page's interface for scripts and tests.
 import * as THREE from "three";
@@ -24,6 +37,8 @@ import { GLTFLoader } from "three/addons/loaders/GLTFLoader.js";
 
 const LEVELS = ["coarse", "fine"];
 const BLEND_FRAMES = 50;
+const AA_MAX = 64;          // anti-aliasing samples at most (render's --aa-max)
+const ORDERS_KEPT = 64;     // drawing orders kept, the oldest dropped first
 const EYE_HEIGHT_M = 1.6;   // eye above the floor
 const RADIUS_M = 0.25;      // how close the eye comes to a wall
 const STEP_M = 0.45;        // the highest step walked up
@@ -44,7 +59,7 @@ const state = {
   model: null, path: null, playing: false, frame: 0, pvs: true, frozen: false,
   fixedSize: null, exposure: 0, still: 0, eye: new THREE.Vector3(), yaw: 0, pitch: 0, floor: null,
   keys: new Set(), look: [0, 0], dragging: false, info: null, redraw: null, last: 0, frameMs: 0,
-  mapKey: "",
+  mapKey: "", hudAt: -Infinity, hudDone: false,
 };
 
 // ---------------------------------------------------------------- shaders
@@ -90,9 +105,9 @@ function combineMaterial(count, rows, circuits) {
   });
 }
 
-function sceneMaterial(uniforms, blending) {
-  // Gouraud-shaded vertex colours tone-mapped as render does; blending, drawn over the
-  // image there with weight blendAlpha
+function sceneMaterial(uniforms, linear) {
+  // Gouraud-shaded vertex colours, times the exposure's gain: tone-mapped as render does
+  // (to the canvas), or linear (into a float target, for the refinements to combine)
   const width = uniforms.colours.value.image.width;
   return new THREE.RawShaderMaterial({
     glslVersion: THREE.GLSL3,
@@ -107,7 +122,11 @@ function sceneMaterial(uniforms, blending) {
         colour = gain * texelFetch(colours, ivec2(gl_VertexID % ${width}, gl_VertexID / ${width}), 0).rgb;
         gl_Position = projectionMatrix * modelViewMatrix * vec4(position, 1.0);
       }`,
-    fragmentShader: `
+    fragmentShader: linear ? `
+      precision highp float;
+      in vec3 colour;
+      layout(location = 0) out vec4 outColour;
+      void main() { outColour = vec4(colour, 1.0); }` : `
       precision highp float;
       in vec3 colour;
       layout(location = 0) out vec4 outColour;
@@ -115,9 +134,51 @@ function sceneMaterial(uniforms, blending) {
       void main() { outColour = vec4(srgb(clamp(colour, 0.0, 1.0)), 1.0); }`,
     depthFunc: THREE.LessDepth,
     side: THREE.FrontSide,
-    ...(blending ? { blending: THREE.CustomBlending, blendSrc: THREE.ConstantAlphaFactor,
-      blendDst: THREE.OneMinusConstantAlphaFactor } : {}),
   });
+}
+
+function flatMaterial(uniforms, fragment, blending = {}) {
+  // A full-screen pass over kept images (texelFetch at the fragment's pixel)
+  return new THREE.RawShaderMaterial({
+    glslVersion: THREE.GLSL3,
+    uniforms,
+    vertexShader: `
+      precision highp float;
+      in vec3 position;
+      void main() { gl_Position = vec4(position.xy, 0.0, 1.0); }`,
+    fragmentShader: `
+      precision highp float; precision highp sampler2D;
+      layout(location = 0) out vec4 outColour;
+      ${SRGB}
+      ${fragment}`,
+    depthTest: false, depthWrite: false,
+    ...blending,
+  });
+}
+
+function refineMaterials() {
+  // mix: the coarse and fine tone-mapped images blended (step 1 of the refinement, in
+  // display values, so that a blended frame reads 8-bit images and needs no sRGB curve);
+  // add: one jittered image into the accumulator with its filter weight (in alpha);
+  // show: the accumulator's filtered mean, tone-mapped (step 3, anti-aliasing)
+  const mix = flatMaterial({ coarse: { value: null }, fine: { value: null }, blend: { value: 0 } }, `
+      uniform sampler2D coarse, fine; uniform float blend;
+      void main() {
+        ivec2 at = ivec2(gl_FragCoord.xy);
+        outColour = vec4(mix(texelFetch(coarse, at, 0).rgb, texelFetch(fine, at, 0).rgb, blend), 1.0);
+      }`);
+  const add = flatMaterial({ image: { value: null }, weight: { value: 1 } }, `
+      uniform sampler2D image; uniform float weight;
+      void main() { outColour = vec4(weight * texelFetch(image, ivec2(gl_FragCoord.xy), 0).rgb, weight); }`,
+  { blending: THREE.CustomBlending, blendSrc: THREE.OneFactor, blendDst: THREE.OneFactor,
+    blendEquation: THREE.AddEquation, blendSrcAlpha: THREE.OneFactor, blendDstAlpha: THREE.OneFactor });
+  const show = flatMaterial({ sum: { value: null } }, `
+      uniform sampler2D sum;
+      void main() {
+        vec4 s = texelFetch(sum, ivec2(gl_FragCoord.xy), 0);
+        outColour = vec4(srgb(clamp(s.rgb / s.a, 0.0, 1.0)), 1.0);
+      }`);
+  return { mix, add, show };
 }
 
 function fullScreen(material) {
@@ -207,7 +268,7 @@ async function loadModel() {
   });
   const combine = combineMaterial(count, rows, texture);
   const uniforms = { colours: { value: combined.texture }, gain: { value: 1 } };
-  const material = sceneMaterial(uniforms, false), over = sceneMaterial(uniforms, true);
+  const material = sceneMaterial(uniforms, false), linear = sceneMaterial(uniforms, true);
   const position = new THREE.BufferAttribute(positions, 3);
   const meshes = {}, scenes = {}, all = {};
   for (const level of LEVELS) {
@@ -224,12 +285,30 @@ async function loadModel() {
     scenes[level] = new THREE.Scene();
     scenes[level].add(meshes[level]);
   }
+  // Each coarse polygon's box, for drawing a cell's PVS nearest first
+  const boxes = new Float32Array(6 * polygons);
+  {
+    const { start, count } = triangles.coarse, index = all.coarse;
+    for (let p = 0; p < polygons; p++) {
+      const b = 6 * p;
+      boxes.fill(Infinity, b, b + 3);
+      boxes.fill(-Infinity, b + 3, b + 6);
+      for (let i = 3 * start[p]; i < 3 * (start[p] + count[p]); i++) {
+        const v = 3 * index[i];
+        for (let a = 0; a < 3; a++) {
+          boxes[b + a] = Math.min(boxes[b + a], positions[v + a]);
+          boxes[b + 3 + a] = Math.max(boxes[b + 3 + a], positions[v + a]);
+        }
+      }
+    }
+  }
   const unit = 1 / ex.meters_per_unit;
   const [lo, hi] = ex.bounds;
   const diagonal = Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]) || 1;
   return {
-    ex, material, over, combine, combined, combineScene: fullScreen(combine), recombine: true,
-    meshes, scenes, triangles, all, colliders, unit, diagonal,
+    ex, material, linear, passes: refineMaterials(), quad: fullScreen(material), combine, combined,
+    combineScene: fullScreen(combine), recombine: true, version: 0, still: null, targets: null,
+    meshes, scenes, triangles, all, colliders, unit, diagonal, boxes, orders: new Map(),
     pvs: ex.cells.map((c) => Uint32Array.from(c.pvs).sort()),
     everything: Uint32Array.from({ length: polygons }, (_, i) => i),
     shown: { coarse: undefined, fine: undefined }, shownCount: { coarse: 0, fine: 0 },
@@ -250,12 +329,41 @@ function locate(model, p) {
   return tree[node][1];
 }
 
-function showCell(model, level, cell) {
-  // Draw the triangles of a cell's PVS (of everything for cell null), polygon by
-  // polygon: one index buffer per level, rewritten when the cell changes; the count
-  const index = model.meshes[level].geometry.index;
-  if (model.shown[level] === cell) return model.shownCount[level];
-  const polygons = cell === null ? model.everything : model.pvs[cell];
+function nearestFirst(model, drawn, cell, eye) {
+  // The polygons of a cell's PVS (everything for drawn null) nearest first to the centre
+  // of the eye's cell (to the eye outside every cell), so that less of what lies behind
+  // them is shaded; kept per pair of cells
+  const key = `${drawn} ${cell}`;
+  if (model.orders.has(key)) return model.orders.get(key);
+  const polygons = drawn === null ? model.everything : model.pvs[drawn];
+  let centre = eye;
+  if (cell !== null) {
+    const [a, b] = model.ex.cells[cell].box;
+    centre = [0, 1, 2].map((i) => (a[i] + b[i]) / 2);
+  }
+  const boxes = model.boxes, distance = new Float64Array(polygons.length);
+  polygons.forEach((p, j) => {
+    let d = 0;
+    for (let a = 0; a < 3; a++) {
+      const lo = boxes[6 * p + a] - centre[a], hi = centre[a] - boxes[6 * p + 3 + a];
+      if (lo > 0) d += lo * lo; else if (hi > 0) d += hi * hi;
+    }
+    distance[j] = d;
+  });
+  const order = Uint32Array.from(polygons.keys()).sort((i, j) => distance[i] - distance[j] || i - j);
+  const result = order.map((j) => polygons[j]);
+  if (model.orders.size >= ORDERS_KEPT) model.orders.delete(model.orders.keys().next().value);
+  model.orders.set(key, result);
+  return result;
+}
+
+function showCell(model, level, drawn, cell, eye) {
+  // Draw the triangles of a cell's PVS (of everything for drawn null), polygon by
+  // polygon, nearest first: one index buffer per level, rewritten when the eye changes
+  // cell; the count
+  const index = model.meshes[level].geometry.index, key = `${drawn} ${cell}`;
+  if (model.shown[level] === key) return model.shownCount[level];
+  const polygons = nearestFirst(model, drawn, cell, eye);
   const { start, count } = model.triangles[level], source = model.all[level], out = index.array;
   let at = 0;
   for (const p of polygons) {
@@ -266,7 +374,7 @@ function showCell(model, level, cell) {
   index.addUpdateRange(0, at);
   index.needsUpdate = true;
   model.meshes[level].geometry.setDrawRange(0, at);
-  model.shown[level] = cell;
+  model.shown[level] = key;
   model.shownCount[level] = at / 3;
   return at / 3;
 }
@@ -279,7 +387,9 @@ function setWeights(model) {
     if (weights[k] !== weight) model.recombine = true;
     weights[k] = weight;
   });
-  model.material.uniforms.gain.value = 2 ** state.exposure / model.ex.white;
+  const gain = 2 ** state.exposure / model.ex.white;
+  if (model.recombine || model.material.uniforms.gain.value !== gain) model.version++;
+  model.material.uniforms.gain.value = gain;
 }
 
 // ---------------------------------------------------------------- drawing
@@ -291,49 +401,164 @@ pathCamera.matrixWorldAutoUpdate = false;
 const walkCamera = new THREE.PerspectiveCamera(60, 1, 1, 2);
 walkCamera.up.set(0, 0, 1);
 
-function drawFrame(camera, eye, blend) {
-  // One frame: the eye's cell's PVS at the level (or the blend) the refinement asks for
+function radicalInverse(i, base) {
+  let f = 1, x = 0;
+  for (let k = i; k > 0; k = Math.floor(k / base)) { f /= base; x += f * (k % base); }
+  return x;
+}
+
+function jitter(sample) {
+  // Sample s's offset in pixels, as render's (refine.jitter): none for the first, then
+  // point s of the Halton (2, 3) sequence, in [-0.5, 0.5)^2
+  return sample === 0 ? [0, 0] : [radicalInverse(sample, 2) - 0.5, radicalInverse(sample, 3) - 0.5];
+}
+
+function filterWeight([x, y]) {
+  // render's Gaussian pixel filter (sigma 0.5 pixels)
+  return Math.exp(-(x * x + y * y) / 0.5);
+}
+
+const bufferSize = new THREE.Vector2();
+
+function refineTargets(model) {
+  // The images a stop keeps, at the canvas's size: the coarse and fine levels tone-mapped
+  // (8 bits), one jittered linear sample, and the anti-aliasing sum (weight in alpha)
+  const size = renderer.getDrawingBufferSize(bufferSize);
+  const t = model.targets;
+  if (t && t.width === size.x && t.height === size.y) return t;
+  if (t) for (const k of ["coarse", "fine", "sample", "sum"]) t[k].dispose();
+  const options = (type, depth) => ({ type, depthBuffer: depth, minFilter: THREE.NearestFilter,
+    magFilter: THREE.NearestFilter, generateMipmaps: false });
+  const sumType = renderer.extensions.has("EXT_float_blend") ? THREE.FloatType : THREE.HalfFloatType;
+  model.targets = {
+    width: size.x, height: size.y,
+    coarse: new THREE.WebGLRenderTarget(size.x, size.y, options(THREE.UnsignedByteType, true)),
+    fine: new THREE.WebGLRenderTarget(size.x, size.y, options(THREE.UnsignedByteType, true)),
+    sample: new THREE.WebGLRenderTarget(size.x, size.y, options(THREE.HalfFloatType, true)),
+    sum: new THREE.WebGLRenderTarget(size.x, size.y, options(sumType, false)),
+  };
+  model.still = null;
+  return model.targets;
+}
+
+const jitterCamera = new THREE.PerspectiveCamera();
+jitterCamera.matrixAutoUpdate = false;
+jitterCamera.matrixWorldAutoUpdate = false;
+
+function renderLevel(model, level, camera, target, offset = null) {
+  // One level's image into target: tone-mapped, or linear with its projection moved by
+  // offset pixels (the sample point moves by +offset, x right and y down, as in render's
+  // rasteriser)
+  const t = model.targets;
+  let cam = camera;
+  if (offset && (offset[0] !== 0 || offset[1] !== 0)) {
+    const dx = -2 * offset[0] / t.width, dy = 2 * offset[1] / t.height;
+    jitterCamera.matrixWorld.copy(camera.matrixWorld);
+    jitterCamera.matrixWorldInverse.copy(camera.matrixWorldInverse);
+    const p = jitterCamera.projectionMatrix.copy(camera.projectionMatrix).elements;
+    for (let c = 0; c < 4; c++) { p[4 * c] += dx * p[4 * c + 3]; p[4 * c + 1] += dy * p[4 * c + 3]; }
+    jitterCamera.projectionMatrixInverse.copy(jitterCamera.projectionMatrix).invert();
+    cam = jitterCamera;
+  }
+  if (offset) model.meshes[level].material = model.linear;
+  renderer.setRenderTarget(target);
+  renderer.clear();
+  renderer.render(model.scenes[level], cam);
+  model.meshes[level].material = model.material;
+}
+
+function flatPass(model, material, target) {
+  model.quad.children[0].material = material;
+  renderer.setRenderTarget(target);
+  renderer.render(model.quad, flatCamera);
+}
+
+function stillKey(model, camera, drawn) {
+  // What a stop's images depend on: the camera, the circuit levels and exposure, the
+  // cell drawn
+  return `${camera.matrixWorldInverse.elements.join()} ${camera.projectionMatrix.elements.join()} ` +
+    `${model.version} ${drawn}`;
+}
+
+function drawFrame(camera, eye, blend, samples = 1, force = true) {
+  // One frame: the eye's cell's PVS at the refinement step asked for. Moving (blend 0):
+  // the coarse level, drawn to the canvas. Standing still, as render does it: each
+  // level's image is drawn once and kept; the fine one is blended in over the coarse
+  // (blend 0..1); then jittered images of the fine level are accumulated with filter
+  // weights up to `samples` (anti-aliasing). A stop whose image is complete draws
+  // nothing again unless forced.
   const model = state.model, t0 = performance.now();
   const cell = locate(model, eye);
   const drawn = state.pvs && cell !== null ? cell : null;
-  const passes = blend <= 0 ? ["coarse"] : blend >= 1 ? ["fine"] : LEVELS;
+  const levels = blend <= 0 ? ["coarse"] : blend >= 1 ? ["fine"] : LEVELS;
   const triangles = { coarse: 0, fine: 0 };
-  for (const level of passes) triangles[level] = showCell(model, level, drawn);
+  for (const level of levels) triangles[level] = showCell(model, level, drawn, cell, eye);
   if (model.recombine) {
     renderer.setRenderTarget(model.combined);
     renderer.render(model.combineScene, flatCamera);
     model.recombine = false;
   }
-  // The coarse level, or the fine one, or the fine one drawn over the coarse with
-  // weight blend: its nearest surfaces found first (depth only, a depth buffer of its
-  // own: the levels lie in the same planes), then only they blended in
-  renderer.setRenderTarget(null);
-  renderer.clear();
-  renderer.render(model.scenes[passes[0]], camera);
-  if (passes.length === 2) {
-    const over = model.over;
-    renderer.clearDepth();
-    model.meshes.fine.material = over;
-    Object.assign(over, { colorWrite: false, depthWrite: true, depthFunc: THREE.LessDepth });
-    renderer.render(model.scenes.fine, camera);
-    Object.assign(over, { colorWrite: true, depthWrite: false, depthFunc: THREE.EqualDepth,
-      blendAlpha: blend });
-    renderer.render(model.scenes.fine, camera);
-    model.meshes.fine.material = model.material;
+  samples = blend >= 1 ? Math.max(1, Math.min(samples, AA_MAX)) : 1;
+  let drew = true;
+  if (blend <= 0) {
+    renderer.setRenderTarget(null);
+    renderer.clear();
+    renderer.render(model.scenes.coarse, camera);
+  } else {
+    const t = refineTargets(model), key = stillKey(model, camera, drawn);
+    if (!model.still || model.still.key !== key) {
+      model.still = { key, coarse: false, fine: false, samples: 0, shown: null };
+    }
+    const still = model.still, wanted = `${blend} ${samples}`;
+    drew = force || still.shown !== wanted;
+    for (const level of samples > 1 ? [] : levels) {
+      if (!still[level]) { renderLevel(model, level, camera, t[level]); still[level] = true; }
+    }
+    if (samples > 1) {
+      const add = model.passes.add;
+      if (still.samples === 0) {
+        renderer.setRenderTarget(t.sum);
+        renderer.setClearColor(0x000000, 0);
+        renderer.clear();
+        renderer.setClearColor(0x000000, 1);
+      }
+      while (still.samples < samples) {
+        const offset = jitter(still.samples);
+        renderLevel(model, "fine", camera, t.sample, offset);
+        add.uniforms.image.value = t.sample.texture;
+        add.uniforms.weight.value = filterWeight(offset);
+        flatPass(model, add, t.sum);
+        still.samples++;
+      }
+    }
+    if (drew) {
+      if (samples > 1) {
+        model.passes.show.uniforms.sum.value = t.sum.texture;
+        flatPass(model, model.passes.show, null);
+      } else {
+        const mix = model.passes.mix.uniforms;
+        mix.coarse.value = t[levels[0]].texture;
+        mix.fine.value = t.fine.texture;
+        mix.blend.value = Math.min(blend, 1);
+        flatPass(model, model.passes.mix, null);
+      }
+      still.shown = wanted;
+    }
   }
   const polygons = drawn === null ? model.everything.length : model.pvs[drawn].length;
   state.info = {
     cell, polygons, triangles, drawn: triangles.coarse + triangles.fine, blend,
-    level: passes[passes.length - 1], pvs: state.pvs, eye: [eye[0], eye[1], eye[2]],
-    ms: performance.now() - t0, frameMs: state.frameMs,
+    level: levels[levels.length - 1], samples, pvs: state.pvs, eye: [eye[0], eye[1], eye[2]],
+    ms: drew ? performance.now() - t0 : state.info?.ms ?? 0, frameMs: state.frameMs, idle: !drew,
   };
-  state.redraw = () => drawFrame(camera, eye, blend);
+  state.redraw = () => drawFrame(camera, eye, blend, samples);
   return state.info;
 }
 
-function showPathFrame(i, blend) {
-  // Frame i of the path: render's camera, circuit levels and refinement state
-  // (or the blend given: 0 the coarse level, 1 the fine one)
+function showPathFrame(i, blend, samples, force = true) {
+  // Frame i of the path: render's camera, circuit levels and refinement state (or
+  // the blend given: 0 the coarse level, 1 the fine one, with the anti-aliasing
+  // samples given, 1 without a blend given)
   const f = state.path.frames[i];
   pathCamera.matrixWorldInverse.fromArray(f.view);
   pathCamera.matrixWorld.copy(pathCamera.matrixWorldInverse).invert();
@@ -342,7 +567,10 @@ function showPathFrame(i, blend) {
   state.model.levels = f.levels.slice();
   setWeights(state.model);
   syncSliders();
-  return drawFrame(pathCamera, f.eye, blend ?? (f.level ? f.blend : 0));
+  if (blend === undefined || blend === null) {
+    return drawFrame(pathCamera, f.eye, f.level ? f.blend : 0, f.samples ?? 1, force);
+  }
+  return drawFrame(pathCamera, f.eye, blend, samples ?? 1, force);
 }
 
 // ---------------------------------------------------------------- walking
@@ -572,13 +800,19 @@ function resize() {
   renderer.setSize(w, h, true);
 }
 
-function updateHud(info) {
-  const level = info.blend <= 0 ? "coarse" : info.blend >= 1 ? "fine"
+function updateHud(info, now, force = false) {
+  // A few times a second (a text change costs the page a layout and a repaint)
+  if (!force && now - state.hudAt < 250) return;
+  state.hudAt = now;
+  const level = info.blend <= 0 ? "coarse" : info.blend >= 1
+    ? `fine${info.samples > 1 ? `, ${info.samples} samples` : ""}`
     : `blending ${Math.round(100 * info.blend)}% fine`;
   const fps = state.frameMs > 0 ? ` (${(1000 / state.frameMs).toFixed(0)} fps)` : "";
+  const timing = info.idle ? "refined: nothing drawn until the view, levels or exposure change"
+    : `frame ${state.frameMs.toFixed(1)} ms${fps}   draw ${info.ms.toFixed(1)} ms` +
+      `${state.playing ? `   path frame ${state.frame}` : ""}`;
   hud.textContent = `cell ${info.cell ?? "outside"}   ${info.polygons} polygons   ` +
-    `${info.drawn} triangles   ${level}\nframe ${state.frameMs.toFixed(1)} ms${fps}   ` +
-    `draw ${info.ms.toFixed(1)} ms${state.playing ? `   path frame ${state.frame}` : ""}`;
+    `${info.drawn} triangles   ${level}\n${timing}`;
 }
 
 function tick(now) {
@@ -590,16 +824,26 @@ function tick(now) {
   let info;
   if (state.playing && state.keys.size) stopPath();
   if (state.playing) {
-    info = showPathFrame(state.frame);
+    info = showPathFrame(state.frame, undefined, undefined, false);
     if (++state.frame >= state.path.frames.length) stopPath();
   } else {
     state.still = walkStep(dt) ? 0 : state.still + 1;
     placeWalkCamera();
-    info = drawFrame(walkCamera, [state.eye.x, state.eye.y, state.eye.z],
-      Math.min((state.still - 1) / BLEND_FRAMES, 1));
+    // render's schedule at a stop: the fine level blended in over BLEND_FRAMES frames,
+    // then one more anti-aliasing sample a frame
+    const blend = Math.min((state.still - 1) / BLEND_FRAMES, 1);
+    const samples = Math.max(1, state.still - BLEND_FRAMES);
+    info = drawFrame(walkCamera, [state.eye.x, state.eye.y, state.eye.z], blend, samples, false);
   }
+  if (info.idle) {
+    // The stop's image is complete: its last state on the panel, then nothing to do
+    if (!state.hudDone) updateHud(info, now, true);
+    state.hudDone = true;
+    return;
+  }
+  state.hudDone = false;
   drawMap(info);
-  updateHud(info);
+  updateHud(info, now);
 }
 
 function listen() {
@@ -642,8 +886,10 @@ function bench(frames, options = {}) {
   const saved = state.pvs, gl = renderer.getContext(), pixel = new Uint8Array(4);
   state.pvs = options.pvs ?? true;
   let triangles = 0;
-  const frame = (i) => (state.path ? showPathFrame(i % state.path.frames.length, options.blend)
-    : drawFrame(walkCamera, [state.eye.x, state.eye.y, state.eye.z], options.blend ?? 0));
+  const frame = (i) => (state.path
+    ? showPathFrame(i % state.path.frames.length, options.blend, options.samples)
+    : drawFrame(walkCamera, [state.eye.x, state.eye.y, state.eye.z], options.blend ?? 0,
+      options.samples ?? 1));
   frame(options.from ?? 0);   // shaders compiled, buffers uploaded
   gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, pixel);
   const t0 = performance.now();
@@ -676,9 +922,12 @@ window.walk = {
   freeze(on = true) { state.frozen = on; if (on) stopPath(); },
   async resize(width, height) { state.fixedSize = [width, height]; resize(); await loadPath(); },
   pathLength: () => (state.path ? state.path.frames.length : 0),
-  showPathFrame: (i, blend) => showPathFrame(i, blend),
+  showPathFrame: (i, blend, samples) => showPathFrame(i, blend, samples),
   setPose(eye, lookAt) { setPose(eye, lookAt); placeWalkCamera(); },
-  draw(blend = 0) { placeWalkCamera(); return drawFrame(walkCamera, [state.eye.x, state.eye.y, state.eye.z], blend); },
+  draw(blend = 0, samples = 1) {
+    placeWalkCamera();
+    return drawFrame(walkCamera, [state.eye.x, state.eye.y, state.eye.z], blend, samples);
+  },
   capture() { state.redraw(); return canvas.toDataURL("image/png"); },
   info: () => state.info,
   bench,
