@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from formats import jsonl
-from formats.area import polygon_area
+from formats.area import newell_normal, polygon_area
 
 FORMAT = "walkthrough.patch"
 VERSION = "1.0"
@@ -54,7 +54,7 @@ class PatchPolygon:
 
     def patch_areas(self) -> np.ndarray:
         """(n_patches,) float: the area of each patch in model units squared."""
-        return np.array([polygon_area(self.vertices[p]) for p in self.patches])
+        return patch_areas([self])
 
 
 @dataclass
@@ -79,8 +79,43 @@ class PatchFile:
         return jsonl.make_header(FORMAT, VERSION, self.units, self.provenance, **extra)
 
 
+def patch_areas(polygons: list[PatchPolygon]) -> np.ndarray:
+    """(P,) float: the area of every patch of the polygons, in order.
+
+    polygon_area's numbers to the last bit, computed for all the patches
+    of one vertex count at once rather than patch by patch.
+    """
+    sizes, flat, blocks = [], [], []
+    base = 0
+    for pp in polygons:
+        blocks.append(pp.vertices)
+        for p in pp.patches:
+            sizes.append(len(p))
+            flat.extend(i + base for i in p)
+        base += len(pp.vertices)
+    vertices = np.concatenate(blocks) if blocks else np.zeros((0, 3))
+    sizes = np.asarray(sizes, dtype=np.int64)
+    flat = np.asarray(flat, dtype=np.int64)
+    starts = np.cumsum(sizes) - sizes
+    out = np.empty(len(sizes))
+    for size in np.unique(sizes):
+        rows = np.flatnonzero(sizes == size)
+        if size < 3:
+            out[rows] = [polygon_area(vertices[flat[starts[r]:starts[r] + size]]) for r in rows]
+            continue
+        v = vertices[flat[starts[rows][:, None] + np.arange(size)]]
+        out[rows] = 0.5 * np.linalg.norm(newell_normal(v - v.mean(axis=1, keepdims=True)),
+                                         axis=1)
+    return out
+
+
 def dumps(pf: PatchFile) -> bytes:
     return jsonl.dumps(pf.header(), (p.record() for p in pf.polygons))
+
+
+def dump_lines(pf: PatchFile):
+    """dumps(pf) a line at a time (jsonl.dump_lines)."""
+    return jsonl.dump_lines(pf.header(), (p.record() for p in pf.polygons))
 
 
 def read(source, name: str | None = None) -> PatchFile:
@@ -93,8 +128,8 @@ def read(source, name: str | None = None) -> PatchFile:
     """
     data, path = jsonl.read_bytes(source, name)
     first = data.find(b"\n")
-    body = data[first + 1:] if first >= 0 else b""
-    literals = any(word in body for word in (b"true", b"false", b"null"))
+    literals = first >= 0 and any(data.find(word, first + 1) >= 0
+                                  for word in (b"true", b"false", b"null"))
     header, lines = jsonl.read_lines(data, path, FORMAT, MAJOR, "patch",
                                      "record" if literals else "outline")
     level, sides = header["level"], header["sides"]

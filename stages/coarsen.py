@@ -64,6 +64,7 @@ def _work(args, msgs: cli.Messages):
     poly_in = cli.read_input(args.poly) if args.poly else None
     pf = cli.read_format(patch, patch_in)
     polys = cli.read_format(poly, poly_in) if poly_in else None
+    cli.let_go(patch_in, poly_in)
     inputs = [patch_in] + ([poly_in] if poly_in else [])
     upstream = [pf.provenance] + ([polys.provenance] if polys else [])
     own = cli.provenance_entry(PROG, args.argv, inputs)
@@ -71,7 +72,7 @@ def _work(args, msgs: cli.Messages):
     result = coarsen(pf, outlines, cli.chain_provenance(upstream, own))
     msgs.info(f"{len(result.polygons)} polygons from "
               f"{sum(len(p.patches) for p in pf.polygons)} patches")
-    cli.write_output(args.output, patch.dumps(result))
+    cli.write_output(args.output, patch.dump_lines(result))
 
 
 def main(argv=None):

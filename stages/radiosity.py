@@ -211,7 +211,7 @@ def _work(args, msgs) -> None:
         files = [cli.read_format(patch, i) for i in inputs]
         merged = merge(files, [i.name for i in inputs],
                        cli.provenance_entry(PROG, args.argv, inputs))
-        cli.write_output(args.output, patch.dumps(merged))
+        cli.write_output(args.output, patch.dump_lines(merged))
         return
     if len(inputs) != 3:
         raise cli.StageError("expected MODEL.poly MODEL.sc MODEL.circuit", cli.EXIT_USAGE)
@@ -282,7 +282,7 @@ def _work(args, msgs) -> None:
         msgs.warn(warning)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     msgs.info(f"peak memory {peak:.0f} MiB")
-    cli.write_output(args.output, patch.dumps(pfile))
+    cli.write_output(args.output, patch.dump_lines(pfile))
 
 
 def _grade(text: str, units: str) -> float:

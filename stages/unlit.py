@@ -77,6 +77,7 @@ def _work(args, msgs: cli.Messages):
         raise cli.StageError("--threshold must be >= 0", cli.EXIT_USAGE)
     patch_in = cli.read_input(args.patch)
     pf = cli.read_format(patch, patch_in)
+    cli.let_go(patch_in)
     own = cli.provenance_entry(PROG, args.argv, [patch_in])
     dark = nothing_lit(pf)
     if dark:
@@ -91,7 +92,7 @@ def _work(args, msgs: cli.Messages):
                  if "dark_polygons_kept" in result.counts else ""))
     if args.dropped:
         cli.write_output(args.dropped, b"".join(jsonl.dump_line(d.record()) for d in dropped))
-    cli.write_output(args.output, patch.dumps(result))
+    cli.write_output(args.output, patch.dump_lines(result))
 
 
 def main(argv=None):

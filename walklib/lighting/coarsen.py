@@ -68,7 +68,10 @@ def coarsen(pf: patch.PatchFile, outlines: dict[int, np.ndarray] | None,
         raise cli.StageError(f"the input is a level-{pf.level} patch file; coarsen reads "
                              "level 1 (.1.patch)")
     coarse = []
-    for pp in pf.polygons:
+    every_area = patch.patch_areas(pf.polygons)
+    counts = np.fromiter((len(pp.patches) for pp in pf.polygons), np.int64, len(pf.polygons))
+    ends = np.cumsum(counts)
+    for pp, end, count in zip(pf.polygons, ends, counts):
         # Find the outline of the original polygon
         if outlines is not None:
             if pp.polygon not in outlines:
@@ -82,7 +85,7 @@ def coarsen(pf: patch.PatchFile, outlines: dict[int, np.ndarray] | None,
                 raise cli.StageError(f"polygon {pp.polygon}: cannot rebuild its outline "
                                      f"from its patches ({exc}); give --poly") from None
         # Average its patches, weighted by area
-        areas = pp.patch_areas()
+        areas = every_area[end - count:end]
         weights = areas / areas.sum() if areas.sum() > 0 else \
             np.full(len(areas), 1.0 / len(areas))
         radiosity, vertex_colors = {}, {}

@@ -54,28 +54,33 @@ def _mean_over_corners(per_vertex: list[np.ndarray], at, count) -> np.ndarray:
     return np.concatenate(out) if out else np.zeros((0,))
 
 
+def vertex_noise(first: list[np.ndarray], second: list[np.ndarray]) -> list[np.ndarray]:
+    """Per polygon (v, 2, k): the squared half difference of two halves' vertex
+    colours' luminance, ((Y_a - Y_b) / 2)^2: what `estimate` takes of the halves."""
+    return [(shoot.luminance(a - b) / 2.0) ** 2 for a, b in zip(first, second)]
+
+
 def estimate(diced, patches: shoot.Patches, emission: np.ndarray, lights: list,
-             values: np.ndarray, ambient: np.ndarray | None, halves: list[list[np.ndarray]],
+             values: np.ndarray, ambient: np.ndarray | None, noise: list[np.ndarray],
              colours: list[np.ndarray], *, rays: int, direct: int, seed: int,
              engine: str = "embree") -> dict:
     """The error estimate of a solution written as the mean of two halves.
 
     values  : (2, n, k, 3) the written patch values (lm/m^2)
     ambient : (2, n, k, 3) the ambient term they include, or None
-    halves  : the two halves' vertex colours, per polygon (v, 2, k, 3)
+    noise   : vertex_noise of the two halves' vertex colours, per polygon (v, 2, k)
     colours : the written vertex colours (their mean)
     rays, direct : the vertices' gather rays (0: the colours were averaged, not
         gathered, and the interpolation part is not estimated)
     Returns lists per circuit ("rms", "p95", "noise", "interpolation",
     "residual": RMS of each part) and over all circuits ("all_rms", "all_p95").
     """
-    n, k = values.shape[1], values.shape[2]
+    k = values.shape[2]
     at, count = _corners(diced)
     # (2, n, k) luminance of what the display shows at each patch's centre
     shown = _mean_over_corners([shoot.luminance(c) for c in colours], at, count)
     shown = np.moveaxis(shown, 1, 0)
-    diff = [shoot.luminance(a - b) / 2.0 for a, b in zip(*halves)]
-    noise2 = np.moveaxis(_mean_over_corners([d ** 2 for d in diff], at, count), 1, 0)
+    noise2 = np.moveaxis(_mean_over_corners(noise, at, count), 1, 0)
     interp2 = np.zeros_like(noise2)
     if rays > 0:
         interp2 = _interpolation(diced, patches, emission, lights, values, shown, noise2,

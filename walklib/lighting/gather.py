@@ -125,10 +125,16 @@ def gather(patches: shoot.Patches, emission: np.ndarray, reflected: np.ndarray,
         cell = np.arange(rays)
         u0 = (cell % m + u[..., 0]) / m
         u1 = (cell // m + u[..., 1]) / m
+        del u
         r = np.sqrt(u0)[..., None]
         phi = 2.0 * np.pi * u1[..., None]
-        dirs = (r * np.cos(phi) * tangent[a:b, None] + r * np.sin(phi) * bitangent[a:b, None]
-                + np.sqrt(1.0 - u0)[..., None] * normal[a:b, None]).reshape(-1, 3)
+        # r cos(phi) t + r sin(phi) b + sqrt(1 - u0) n, summed in that order in one
+        # array (the batch's temporaries are what bounds the gather's memory)
+        dirs = r * np.cos(phi) * tangent[a:b, None]
+        dirs += r * np.sin(phi) * bitangent[a:b, None]
+        dirs += np.sqrt(1.0 - u0)[..., None] * normal[a:b, None]
+        del r, phi, u0, u1
+        dirs = dirs.reshape(-1, 3)
         hit, _ = caster.cast(np.repeat(origin, rays, axis=0), dirs)
         _add_hits(hit, dirs, patches.normal, table, rays, out[a:b])
         if emitters is not None and direct > 0:
@@ -343,7 +349,7 @@ def gather_colours(colours: list[np.ndarray], diced, patches: shoot.Patches,
         averaged colours
     Returns counts: points gathered and rays cast.
     """
-    n, k = emission.shape[1], emission.shape[2]
+    k = emission.shape[2]
     exitance = emission / np.maximum(patches.area, 1e-300)[None, :, None, None]
     mine = np.ones(k, bool)
     for light in lights:
@@ -360,10 +366,13 @@ def gather_colours(colours: list[np.ndarray], diced, patches: shoot.Patches,
     starts = np.concatenate([[0], np.cumsum([len(d.patches) for d in diced])]).astype(np.int64)
     first = starts[polygon]
     rho = patches.rho[side, first]                                    # (g, 3)
-    own = np.zeros_like(irradiance)
-    glowing = np.any(exitance[side, first][:, mine] > 0, axis=(1, 2))
-    own[glowing] = exitance[side[glowing], first[glowing]][:, mine]
-    value = rho[:, None, :] * irradiance + own
+    glowing = np.flatnonzero(np.any(exitance[side, first][:, mine] > 0, axis=(1, 2)))
+    # rho E + own exitance, made in the irradiance's array (the own term is zero
+    # but where the side glows)
+    value = irradiance
+    value *= rho[:, None, :]
+    value += 0.0
+    value[glowing] += exitance[side[glowing], first[glowing]][:, mine]
     columns = np.flatnonzero(mine)
     for i in np.unique(polygon):
         sel = polygon == i

@@ -386,10 +386,15 @@ def radiosity(pf: poly.PolyFile, scf: sc.ScFile, cf: circuit.CircuitFile, *,
     bar.close()
     t2 = time.perf_counter()
     if halves:
+        # The halves' difference is all the estimate needs of them: the second
+        # half goes once it is taken and the mean is made in the first's arrays
+        noise = estimate.vertex_noise(solved[0][3], solved[1][3])
         sol, values, amb, colours = _mean_of_halves(solved)
+        del solved
         sol.stats["error"] = estimate.estimate(
-            diced, patches, emission, lights, values, amb, [h[3] for h in solved], colours,
+            diced, patches, emission, lights, values, amb, noise, colours,
             rays=gather_rays, direct=gather_direct, seed=seed, engine=engine)
+        del noise
     t3 = time.perf_counter()
     sol.stats["emitted"] = lit
     sol.stats["reflected"] = reflected_per_circuit(patches, emission, sol)
@@ -427,16 +432,35 @@ HALF_SEED = 7919
 
 def _mean_of_halves(solved: list[tuple]) -> tuple:
     """(solution, values, ambient, colours) of two halves: their means; the
-    solution's shots, rays and rounds the sums of both, its history the first's."""
+    solution's shots, rays and rounds the sums of both, its history the first's.
+
+    The means are made in place, in the first half's arrays (the same
+    numbers as 0.5 * (a + b)), and the second half's are let go: `solved`
+    is emptied.
+    """
     (a, va, aa, ca), (b, vb, ab, cb) = solved
-    sol = shoot.Solution(0.5 * (a.radiosity + b.radiosity), 0.5 * (a.unshot + b.unshot),
+    solved.clear()
+    done: set[int] = set()
+
+    def mean(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        # values may be the radiosity itself (no ambient): one array, averaged once
+        if id(x) not in done:
+            done.add(id(x))
+            np.add(x, y, out=x)
+            x *= 0.5
+        return x
+
+    sol = shoot.Solution(mean(a.radiosity, b.radiosity), mean(a.unshot, b.unshot),
                          0.5 * (a.residual + b.residual), a.shots + b.shots, a.rays + b.rays,
                          a.rounds + b.rounds, {"history": a.stats["history"]})
     if "gather" in a.stats:
         sol.stats["gather"] = {key: a.stats["gather"][key] + b.stats["gather"][key]
                                for key in a.stats["gather"]}
-    amb = None if aa is None else 0.5 * (aa + ab)
-    return sol, 0.5 * (va + vb), amb, [0.5 * (x + y) for x, y in zip(ca, cb)]
+    amb = None if aa is None else mean(aa, ab)
+    values = mean(va, vb)
+    for x, y in zip(ca, cb):
+        mean(x, y)
+    return sol, values, amb, ca
 
 
 def error_header(err: dict) -> dict:

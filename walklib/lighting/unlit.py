@@ -30,8 +30,11 @@ class Dropped:
 def mean_exitance(pf: patch.PatchFile) -> float:
     """Area-weighted mean over all patches, sides, circuits and channels."""
     weighted = total_area = 0.0
+    every_area = patch.patch_areas(pf.polygons)
+    end = 0
     for pp in pf.polygons:
-        areas = pp.patch_areas()
+        areas = every_area[end:end + len(pp.patches)]
+        end += len(pp.patches)
         for side in pf.sides:
             weighted += float(np.einsum("p,pkc->", areas, pp.radiosity[side]))
         total_area += float(areas.sum()) * len(pf.sides)
