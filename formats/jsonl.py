@@ -56,21 +56,62 @@ class FormatError(Exception):
 
 # ---------------------------------------------------------------- writing
 
+class _NonFinite(Exception):
+    """A non-finite number met by the fast pass: located by the slow one."""
+
+
 def _clean(value: Any, where: str = "") -> Any:
     """Values made canonical for output: -0.0 -> 0.0, numpy scalars -> Python.
 
     Float arrays are checked for finiteness once and passed on to orjson,
     which writes them element by element in the same shortest form.
-    Non-finite numbers are a bug in the producer, never data: raise.
+    Non-finite numbers are a bug in the producer, never data: raise,
+    naming where in the record the number is.
     """
+    try:
+        return _fast(value)
+    except _NonFinite:
+        return _located(value, where)
+
+
+def _fast(value: Any) -> Any:
+    """_located's values without the bookkeeping of where each one is: the
+    plain types by their exact type, anything else as _located does."""
+    kind = type(value)
+    if kind is float:
+        if value != value or value in (math.inf, -math.inf):
+            raise _NonFinite
+        return value + 0.0
+    if kind is dict:
+        return {k: _fast(v) for k, v in value.items()}
+    if kind is list or kind is tuple:
+        return [_fast(v) for v in value]
+    if kind is np.ndarray:
+        if value.dtype.kind == "f":
+            if not np.isfinite(value).all():
+                raise _NonFinite
+            return np.ascontiguousarray(value, dtype=np.float64) + 0.0
+        if value.dtype.kind == "b":
+            return value.tolist()
+        return np.ascontiguousarray(value, dtype=np.int64)
+    if kind is int or kind is str or kind is bool or value is None:
+        return value
+    try:
+        return _located(value)
+    except ValueError:
+        raise _NonFinite from None
+
+
+def _located(value: Any, where: str = "") -> Any:
+    """_clean, keeping track of where each value is for the error message."""
     if isinstance(value, float):
         if value != value or value in (math.inf, -math.inf):
             raise ValueError(f"non-finite number in output at {where or 'top'}")
         return value + 0.0  # -0.0 + 0.0 == 0.0
     if isinstance(value, dict):
-        return {k: _clean(v, f"{where}.{k}" if where else k) for k, v in value.items()}
+        return {k: _located(v, f"{where}.{k}" if where else k) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_clean(v, f"{where}[{i}]") for i, v in enumerate(value)]
+        return [_located(v, f"{where}[{i}]") for i, v in enumerate(value)]
     if isinstance(value, np.ndarray):
         if value.dtype.kind == "f":
             if not np.all(np.isfinite(value)):
@@ -80,7 +121,7 @@ def _clean(value: Any, where: str = "") -> Any:
             return value.tolist()
         return np.ascontiguousarray(value, dtype=np.int64)
     if isinstance(value, np.floating):
-        return _clean(float(value), where)
+        return _located(float(value), where)
     if isinstance(value, np.integer):
         return int(value)
     if isinstance(value, np.bool_):
@@ -94,9 +135,15 @@ def dump_line(record: dict) -> bytes:
 
 def dumps(header: dict, records: Iterable[dict]) -> bytes:
     """The whole file as bytes: header line then one line per record."""
-    parts = [dump_line(header)]
-    parts.extend(dump_line(r) for r in records)
-    return b"".join(parts)
+    return b"".join(dump_lines(header, records))
+
+
+def dump_lines(header: dict, records: Iterable[dict]) -> Iterator[bytes]:
+    """The file as dumps writes it, one line at a time (for a file too large to
+    hold twice: cli.write_output takes the lines)."""
+    yield dump_line(header)
+    for r in records:
+        yield dump_line(r)
 
 
 def make_header(fmt: str, version: str, units: str | None, provenance: list,
@@ -155,12 +202,10 @@ def read_lines(data: bytes, path: str, fmt: str, major: int, schema_name: str,
     Every record is validated against definitions/<record_part>; the format
     module checks what a schema cannot say (references, counts).
     """
-    text_lines = data.split(b"\n")
-    if text_lines and text_lines[-1] == b"":
-        text_lines.pop()
-    if not text_lines:
+    if not data:
         raise FormatError(path, None, None, f"empty file (expected a {fmt} header line)")
-    header = _parse(text_lines[0], path, 1)
+    first = data.find(b"\n")
+    header = _parse(data if first < 0 else data[:first], path, 1)
     if not isinstance(header, dict) or "format" not in header:
         raise FormatError(path, 1, "format", f"not a {fmt} file (no header line)")
     if header.get("format") != fmt:
@@ -180,7 +225,7 @@ def read_lines(data: bytes, path: str, fmt: str, major: int, schema_name: str,
     check = validator(schema_name, record_part)
 
     def records() -> Iterator[Line]:
-        for i, raw in enumerate(text_lines[1:], start=2):
+        for i, raw in enumerate(_lines_after(data, first), start=2):
             rec = _parse(raw, path, i)
             try:
                 check(rec)
@@ -190,6 +235,22 @@ def read_lines(data: bytes, path: str, fmt: str, major: int, schema_name: str,
             yield Line(i, rec)
 
     return header, records()
+
+
+def _lines_after(data: bytes, first: int) -> Iterator[bytes]:
+    """The lines of data after the one ending at `first` (-1: none), as
+    data.split(b"\\n") gives them less a last empty one, one at a time (a
+    large file is not held twice)."""
+    if first < 0:
+        return
+    pos, size = first + 1, len(data)
+    while pos < size:
+        end = data.find(b"\n", pos)
+        if end < 0:
+            yield data[pos:]
+            return
+        yield data[pos:end]
+        pos = end + 1
 
 
 def check_units(header: dict, path: str) -> None:

@@ -239,7 +239,7 @@ def _work(args, msgs: cli.Messages):
     inputs = [cli.read_input(args.dxf), cli.read_input(args.poly), cli.read_input(args.sc)]
     lum_in = cli.read_input(args.schedule) if args.schedule else None
     doc = dxfscene.open_dxf(args.dxf, msgs, args.max_faces,
-                            cache=dxfcache.folder_for(args.output))
+                            cache=dxfcache.folder())
     pf = cli.read_format(poly, inputs[1])
     scf = cli.read_format(sc, inputs[2])
     schedule = cli.read_format(lum, lum_in) if lum_in else None

@@ -116,7 +116,7 @@ from __future__ import annotations
 
 from formats import jsonl, poly
 from walklib import cli
-from walklib.dxf import dxfscene
+from walklib.dxf import cache as dxfcache, dxfscene
 from walklib.dxf.polygons import dxf_to_poly
 
 PROG = "dxf2poly"
@@ -182,7 +182,8 @@ def _work(args, msgs: cli.Messages):
         except OSError as exc:
             raise cli.StageError(f"{args.map}: cannot read: {exc.strerror}", cli.EXIT_IO) from None
     _check_ranges(args)
-    doc = dxfscene.read_dxf(inp, msgs, args.max_faces, args.arc_angle)
+    doc = dxfscene.read_dxf(inp, msgs, args.max_faces, args.arc_angle,
+                            dxfcache.folder())
     pf, entity_types = dxf_to_poly(doc, inp.name, args.units, msgs, args.arc_angle,
                                    args.planarity, args.merge_tolerance, scmap)
     pf.provenance = [cli.provenance_entry(PROG, args.argv, [inp])]

@@ -65,7 +65,7 @@ from __future__ import annotations
 
 from formats import poly, sc, scmap
 from walklib import cli
-from walklib.dxf import dxfscene
+from walklib.dxf import cache as dxfcache, dxfscene
 from walklib.dxf.surfaces import surface_attributes
 
 PROG = "dxf2sc"
@@ -84,7 +84,8 @@ def _work(args, msgs: cli.Messages):
     dxf_in = cli.read_input(args.dxf)
     poly_in = cli.read_input(args.poly)
     map_in = cli.read_input(args.map) if args.map else None
-    doc = dxfscene.open_dxf(args.dxf, msgs, args.max_faces)
+    doc = dxfscene.open_dxf(args.dxf, msgs, args.max_faces,
+                            cache=dxfcache.folder())
     pf = cli.read_format(poly, poly_in)
     user_map = cli.read_format(scmap, map_in) if map_in else None
     inputs = [dxf_in, poly_in] + ([map_in] if map_in else [])

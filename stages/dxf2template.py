@@ -43,7 +43,7 @@ from __future__ import annotations
 
 from formats import circuit, poly, template
 from walklib import cli
-from walklib.dxf import dxfscene
+from walklib.dxf import cache as dxfcache, dxfscene
 from walklib.dxf.template import collect_template
 
 PROG = "dxf2template"
@@ -67,7 +67,8 @@ def _work(args, msgs: cli.Messages):
     circuit_in = cli.read_input(args.circuit) if args.circuit else None
     if args.extras_layer and poly_in is None:
         raise cli.StageError("--extras-layer needs MODEL.poly", cli.EXIT_USAGE)
-    doc = dxfscene.open_dxf(args.dxf, msgs, args.max_faces)
+    doc = dxfscene.open_dxf(args.dxf, msgs, args.max_faces,
+                            cache=dxfcache.folder())
     pf = cli.read_format(poly, poly_in) if poly_in else None
     cf = cli.read_format(circuit, circuit_in) if circuit_in else None
     inputs += [i for i in (poly_in, circuit_in) if i is not None]

@@ -9,12 +9,14 @@ Floors, lowest first; a subpackage imports only from floors below its own
        geom         plane frames, triangulation, plane union, rays, sequences
     2  dxf          the DXF entity walker, faces, surface materials
        repair       the .poly repair filters' shared steps
+       ifc          IFC models (IfcOpenShell) as the chain's DXF
     3  visibility   subdivision, portals, PVS, the truth checks
        lighting     dicing, emitters, daylight, shooting, resampling, patches,
                     Mitsuba
     4  display      display build, refinement, rasteriser, camera, viewer
     5  measure      what the benchmarks and the report share
        diff         what changed between two files of the chain, by meaning
+       dist         a heavy stage's shards as tasks of a Dask cluster, merged
 
 stages/ sits on top: one thin program per transformation.
 """
@@ -26,9 +28,9 @@ __version__ = "0.1.0"
 FLOORS = {
     "formats": 0,
     "walklib.cli": 1, "walklib.geom": 1,
-    "walklib.dxf": 2, "walklib.repair": 2,
+    "walklib.dxf": 2, "walklib.repair": 2, "walklib.ifc": 2,
     "walklib.visibility": 3, "walklib.lighting": 3,
     "walklib.display": 4,
-    "walklib.measure": 5, "walklib.diff": 5,
+    "walklib.measure": 5, "walklib.diff": 5, "walklib.dist": 5,
     "stages": 6,
 }

@@ -291,6 +291,14 @@ def read_format(module, source: Input, context: str = "", **options):
     return parsed
 
 
+def let_go(*inputs: Input) -> None:
+    """Drop the bytes of inputs already parsed (their digests stay, for provenance):
+    a stage reading a large file need not hold it beside what it made of it."""
+    for inp in inputs:
+        if inp is not None:
+            inp.data = b""
+
+
 def file_kind(name: str) -> str:
     """What kind of chain file a name is, by its extension: ".poly", ".cell",
     ".0.patch", ".1.patch" (patch files of both levels share one extension)."""
@@ -365,8 +373,12 @@ def check_together() -> None:
                 "(--trust-inputs skips this check)")
 
 
-def write_output(name: str, data: bytes) -> None:
+def write_output(name: str, data: bytes | Iterable[bytes]) -> None:
     """Write the finished output, whole or not at all.
+
+    data is the bytes, or an iterable of chunks of them (a file written
+    line by line as it is made: it is never held whole in memory; to a
+    file it still appears whole or not at all).
 
     `-` is stdout. A regular file (or a new name) is written to a temporary
     file beside it and renamed into place, so a failure leaves the old file
@@ -380,7 +392,8 @@ def write_output(name: str, data: bytes) -> None:
             raise StageError("stdout: cannot write: it is closed", EXIT_IO)
         try:
             out = sys.stdout.buffer
-            out.write(data)
+            for chunk in _chunks(data):
+                out.write(chunk)
             out.flush()
         except BrokenPipeError:
             _silence_stdout()
@@ -401,9 +414,10 @@ def write_output(name: str, data: bytes) -> None:
     if mode is not None and not stat.S_ISREG(mode):
         try:                            # a device or FIFO: written through, never replaced
             with open(target, "wb", buffering=0) as f:
-                view = memoryview(data)
-                while view:
-                    view = view[f.write(view):]
+                for chunk in _chunks(data):
+                    view = memoryview(chunk)
+                    while view:
+                        view = view[f.write(view):]
         except OSError as exc:
             raise StageError(f"{name}: cannot write: {exc.strerror}", EXIT_IO) from None
         return
@@ -411,7 +425,8 @@ def write_output(name: str, data: bytes) -> None:
     try:
         fd, tmp = tempfile.mkstemp(prefix=".", suffix=".tmp", dir=os.path.dirname(target))
         with os.fdopen(fd, "wb") as f:
-            f.write(data)
+            for chunk in _chunks(data):
+                f.write(chunk)
         publish(tmp, target)
         tmp = None
     except OSError as exc:
@@ -420,6 +435,11 @@ def write_output(name: str, data: bytes) -> None:
         if tmp is not None:
             with contextlib.suppress(OSError):
                 os.unlink(tmp)
+
+
+def _chunks(data: bytes | Iterable[bytes]) -> Iterable[bytes]:
+    """write_output's data as chunks: bytes is one."""
+    return (data,) if isinstance(data, (bytes, bytearray, memoryview)) else data
 
 
 class StagedFiles:

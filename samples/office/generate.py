@@ -1,6 +1,6 @@
 """An office building at the scale of the paper's Sitterson Hall model.
 
-    python samples/office/generate.py [OUTDIR]
+    python samples/office/generate.py [OUTDIR] [--storeys N] [--bays N]
 
 writes OUTDIR/office.dxf, .path, .lum and .scmap (OUTDIR defaults to this
 folder). Units are inches ($INSUNITS 1). Three storeys of a double-loaded
@@ -13,9 +13,16 @@ inserted blocks (a desk holding a drawer-unit block, mirrored in every other
 bay; chairs; bookcases; a MINSERT row of chairs at the conference table);
 troffers and corridor downlights are fixture INSERTs on 20 circuits (a
 corridor half and a wing per storey, the stairwell, the conference room).
+
+--storeys and --bays make a larger building of the same kind for scaling
+benchmarks (walklib/measure/scale.py): more storeys (each with its six
+circuits, the stair rising through all of them) and longer wings (more
+bays a side, the stairwell in the last north bay); the defaults, 3 and 12,
+are the sample. About 200 polygons a bay and storey.
 """
 from __future__ import annotations
 
+import argparse
 import math
 import os
 import sys
@@ -75,11 +82,29 @@ class Room:
 
 
 def circuit_of(storey: int, part: str) -> str:
-    """C01..C18: a corridor half and a wing per storey; C19 stair; C20 conference."""
-    special = {"stair": 19, "conference": 20}
+    """C01..C18: a corridor half and a wing per storey; C19 stair; C20 conference
+    (for the sample's 3 storeys; 6 a storey, then the stair and the conference room)."""
+    last = len(PARTS) * STOREYS + 2
+    special = {"stair": last - 1, "conference": last}
+    digits = max(2, len(str(last)))
     if part in special:
-        return f"C{special[part]:02d}"
-    return f"C{len(PARTS) * storey + PARTS.index(part) + 1:02d}"
+        return f"C{special[part]:0{digits}d}"
+    return f"C{len(PARTS) * storey + PARTS.index(part) + 1:0{digits}d}"
+
+
+def configure(storeys: int = 3, bays: int = 12) -> None:
+    """Size the building: `storeys` storeys of `bays` bays a side (the sample: 3, 12)."""
+    global STOREYS, BAYS, X1, LENGTH, LANES, CIRCUIT_LABELS
+    if storeys < 2 or bays < 12:
+        raise ValueError("the office needs at least 2 storeys and 12 bays")
+    STOREYS, BAYS = storeys, bays
+    X1 = TE + BAYS * BAY - T
+    LENGTH = X1 + TE
+    LANES = [(X1 - 132.0, X1 - 90.0), (X1 - 84.0, X1 - 42.0)]
+    CIRCUIT_LABELS = {circuit_of(k, part): f"Floor {k + 1} {part.replace('-', ' ')}"
+                      for k in range(STOREYS) for part in PARTS}
+    CIRCUIT_LABELS.update({circuit_of(0, "stair"): "Stairwell",
+                           circuit_of(0, "conference"): "Conference room"})
 
 
 CIRCUIT_LABELS = {circuit_of(k, part): f"Floor {k + 1} {part.replace('-', ' ')}"
@@ -105,7 +130,7 @@ def rooms_of(storey: int) -> list[Room]:
             south.append(Room("office", "S", i, i, storey, wing("S", i)))
             i += 1
     north = [Room("office", "N", i, i, storey, wing("N", i)) for i in range(BAYS - 1)]
-    north.append(Room("stair", "N", BAYS - 1, BAYS - 1, storey, "C19"))
+    north.append(Room("stair", "N", BAYS - 1, BAYS - 1, storey, circuit_of(storey, "stair")))
     return south + north
 
 
@@ -357,7 +382,7 @@ def path_records() -> list[dict]:
         Stop((xl, FLIGHT_Y0 - 10, e), (xl, FLIGHT_Y1, top)),
         Stop((xl, FLIGHT_Y1, top), (xl, N1, top)),
         Stop((xl + 30, N1 - 14, top), (LANES[1][1], FLIGHT_Y0, top), 5.0,
-             {"C19": 1.0, "C07": 1.0, "C08": 0.6}),
+             {circuit_of(0, "stair"): 1.0, "C07": 1.0, "C08": 0.6}),
     ]
     return dxfkit.tour(stops, speed=64.0)
 
@@ -371,8 +396,10 @@ def lum_types() -> list[dict]:
     ]
 
 
-def generate(outdir: str) -> str:
-    """Write the sample into outdir; return the summary line."""
+def generate(outdir: str, storeys: int = 3, bays: int = 12) -> str:
+    """Write the sample (or, with other storeys and bays, a building like it)
+    into outdir; return the summary line."""
+    configure(storeys, bays)
     kit = dxfkit.Kit("in")
     draw(kit)
     base = os.path.join(outdir, NAME)
@@ -387,6 +414,19 @@ def generate(outdir: str) -> str:
                           f"{len(CIRCUIT_LABELS)} circuits")
 
 
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog=PROGRAM, description=__doc__.split("\n\n")[0])
+    parser.add_argument("outdir", nargs="?", default=os.path.dirname(os.path.abspath(__file__)))
+    parser.add_argument("--storeys", type=int, default=3, help="storeys (at least 2)")
+    parser.add_argument("--bays", type=int, default=12, help="bays a side (at least 12)")
+    args = parser.parse_args(argv)
+    os.makedirs(args.outdir, exist_ok=True)
+    try:
+        print(generate(args.outdir, args.storeys, args.bays), file=sys.stderr)
+    except ValueError as exc:
+        parser.error(str(exc))
+    return 0
+
+
 if __name__ == "__main__":
-    print(generate(dxfkit.output_dir(os.path.dirname(os.path.abspath(__file__)))),
-          file=sys.stderr)
+    raise SystemExit(main())

@@ -34,6 +34,7 @@ from typing import Iterable, Iterator, NamedTuple
 import numpy as np
 
 from walklib import cli
+from walklib.dxf import cache as dxfcache
 from formats.surfaces import ACI_BYBLOCK, ACI_BYLAYER, Colour, surface_name
 
 # $INSUNITS codes -> the unit names of formats/jsonl.UNITS_M
@@ -71,26 +72,40 @@ MAX_FACES_OPT = cli.Opt(
          "face: the default takes some 23 GB and 7 minutes.")
 
 
-def open_dxf(path: str, msgs=None, max_faces: int = MAX_FACES, arc_angle: float = ARC_ANGLE):
+def open_dxf(path: str, msgs=None, max_faces: int = MAX_FACES, arc_angle: float = ARC_ANGLE,
+             cache: str | None = None):
     """Read a DXF file (`-` is stdin) with ezdxf's recover mode.
 
     A missing or unreadable file is EXIT_IO; a file that is empty, not DXF,
     truncated or beyond recovery is EXIT_DATA, each naming the file, and
     so is one that expands beyond max_faces (see check_expansion).
     """
-    return read_dxf(cli.read_input(path), msgs, max_faces, arc_angle)
+    return read_dxf(cli.read_input(path), msgs, max_faces, arc_angle, cache)
 
 
 def read_dxf(inp: cli.Input, msgs=None, max_faces: int = MAX_FACES,
-             arc_angle: float = ARC_ANGLE):
+             arc_angle: float = ARC_ANGLE, cache: str | None = None):
     """A drawing from an input already read whole (see open_dxf).
 
     A sound file is read by ezdxf's ordinary loader; one it rejects goes
     through recover mode, which repairs what it can. The drawing is then
     sized (check_expansion, curves cut at `arc_angle` degrees) before any
-    stage expands it.
+    stage expands it. cache: the parse cache's folder (walklib.dxf.cache),
+    where a drawing parsed before is taken from, with the warnings its
+    reading counted, and a drawing parsed now is kept; None parses.
     """
-    doc = _load(inp, msgs)
+    hit = dxfcache.load(cache, inp.sha256)
+    if hit is not None:
+        doc, counts = hit
+        if msgs is not None:
+            for what, n in counts.items():
+                msgs.count(what, n)
+    else:
+        before = dict(msgs.warnings) if msgs is not None else {}
+        doc = _load(inp, msgs)
+        counts = {k: n - before.get(k, 0) for k, n in (msgs.warnings if msgs else {}).items()
+                  if n != before.get(k, 0)}
+        dxfcache.store(cache, inp.sha256, doc, counts)
     check_expansion(doc, inp.name, max_faces, math.radians(arc_angle))
     return doc
 

@@ -60,15 +60,26 @@ def dxf_to_poly(doc, name: str, units: str | None, msgs: cli.Messages,
     surface_of: dict[tuple, str] = {}               # (layer, block, colour) -> surface
     arc = math.radians(arc_angle)
     top = list(doc.modelspace())
+    # A block's entities are met once per placement: their faces (in block
+    # coordinates, or the error converting them), layer and colour, which
+    # depend only on the placement's layer and colour, are worked out once
+    block_faces: dict[int, tuple] = {}
+    block_layer: dict[tuple, str] = {}
+    block_colour: dict[tuple, object] = {}
 
     # Walk the drawing and collect the raw faces of each entity in world space
     for entity, ctx, cell in dxfscene.walk(doc, msgs, msgs.progress(top, len(top), "entities")):
         kind = entity.dxftype()
-        if cell is not None:
-            entity_types[kind] += 1
-            continue
         entity_types[kind] += 1
-        layer = styles.layer(entity, ctx)
+        if cell is not None:
+            continue
+        if ctx is None:
+            layer = styles.layer(entity, None)
+        else:
+            at = (id(entity), ctx.layer)
+            layer = block_layer.get(at)
+            if layer is None:
+                layer = block_layer[at] = styles.layer(entity, ctx)
         if kind in dxfscene.NOT_GEOMETRY:
             notes.add(f"{kind} skipped (not geometry)")
             continue
@@ -76,19 +87,30 @@ def dxf_to_poly(doc, name: str, units: str | None, msgs: cli.Messages,
             notes.add(f"{kind} skipped (unknown entity type)",
                       f"{_describe(entity, layer)}: unknown entity type, skipped")
             continue
-        try:
-            faces = dxfscene.entity_faces(entity, arc)
-        except dxfscene.FlatEntity:
-            flat[kind] += 1
-            continue
-        except dxfscene.BadEntity as exc:
-            notes.add(f"{kind} not converted", f"{_describe(entity, layer)}: {exc}")
-            continue
-        except (AttributeError, TypeError, ValueError, IndexError, KeyError) as exc:
-            notes.add(f"{kind} not converted", f"{_describe(entity, layer)}: broken entity ({exc})")
+        if ctx is None:
+            faces, failure = _faces_of(entity, arc)
+        else:
+            got = block_faces.get(id(entity))
+            if got is None:
+                got = block_faces[id(entity)] = _faces_of(entity, arc)
+            faces, failure = got
+        if failure is not None:
+            if isinstance(failure, dxfscene.FlatEntity):
+                flat[kind] += 1
+            elif isinstance(failure, dxfscene.BadEntity):
+                notes.add(f"{kind} not converted", f"{_describe(entity, layer)}: {failure}")
+            else:
+                notes.add(f"{kind} not converted",
+                          f"{_describe(entity, layer)}: broken entity ({failure})")
             continue
         # Name the surface from the layer, colour and block (and the mapping rules)
-        colour = styles.colour(entity, ctx, layer)
+        if ctx is None:
+            colour = styles.colour(entity, None, layer)
+        else:
+            at = (id(entity), ctx.colour, layer)
+            colour = block_colour.get(at)
+            if colour is None:
+                colour = block_colour[at] = styles.colour(entity, ctx, layer)
         key = (layer, ctx.block if ctx else None, colour)
         surface = surface_of.get(key)
         if surface is None:
@@ -172,6 +194,15 @@ def dxf_to_poly(doc, name: str, units: str | None, msgs: cli.Messages,
     counts.update(msgs.warnings)
     extra["counts"] = dict(sorted(counts.items()))
     return poly.PolyFile(units, polygons, [], extra), dict(sorted(entity_types.items()))
+
+def _faces_of(entity, arc: float) -> tuple[list[np.ndarray] | None, Exception | None]:
+    """(raw faces, None), or (None, the reason the entity makes none)."""
+    try:
+        return dxfscene.entity_faces(entity, arc), None
+    except (dxfscene.FlatEntity, dxfscene.BadEntity, AttributeError, TypeError, ValueError,
+            IndexError, KeyError) as exc:
+        return None, exc
+
 
 def _normals_and_cycle_keys(polygons: list[np.ndarray], origin: np.ndarray, grid: float
                             ) -> tuple[list, list[bytes], list[bytes]]:
