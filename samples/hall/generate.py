@@ -285,14 +285,20 @@ def round_table(msp: dxfkit.Sheet, cx: float, cy: float, radius: float, h: float
         skip=("bottom", "top"))
 
 
-def lights(msp: dxfkit.Sheet) -> None:
+def lights(msp: dxfkit.Sheet, aisle: dict | None = None) -> None:
     """Pendants, spots and downlights in the hall; troffers and under-cabinet
-    lights in the wing."""
+    lights in the wing.
+
+    aisle : circuit (C01, C02) -> (TYPE, rotation) of that aisle's pendants
+            (the photometric variant's wall washers, samples/hall/photometric.py);
+            None: "pendant", unturned
+    """
     rows = {6.0: "C02", 19.0: None, 33.0: None, 46.0: "C01"}
     for y, circuit in rows.items():
         for x in (10.0, 20.0, 30.0, 40.0, 50.0, 60.0):
             c = circuit or ("C03" if x >= 35.0 else "C04")
-            dxfkit.fixture(msp, "PENDANT", (x, y, 16.0), c, "pendant")
+            kind, rotation = (aisle or {}).get(circuit, ("pendant", 0.0))
+            dxfkit.fixture(msp, "PENDANT", (x, y, 16.0), c, kind, rotation)
             rod_to_ceiling(msp, x, y, 17.2)
     for y0, circuit in ((14.0, "C07"), (24.0, "C06"), (34.0, "C05")):
         for y in (y0, y0 + 4.0):
@@ -315,12 +321,12 @@ def rod_to_ceiling(msp: dxfkit.Sheet, x: float, y: float, z: float) -> None:
     box(msp, x - 0.05, y - 0.05, z, x + 0.05, y + 0.05, HH, "E-LITE", skip=("bottom", "top"))
 
 
-def draw(kit: dxfkit.Kit) -> None:
+def draw(kit: dxfkit.Kit, aisle: dict | None = None) -> None:
     define_blocks(kit)
     shell(kit.model)
     nave(kit.model)
     side_rooms(kit.model)
-    lights(kit.model)
+    lights(kit.model, aisle)
 
 
 # ---------------------------------------------------------------- side files
