@@ -2,6 +2,9 @@
 
 Producer: cells. Consumers: mkdisplay, pvscheck, walkinfo.
 Page: schemas/cell.md. Schema: schemas/cell.schema.json.
+
+Boxes and portal loops are in the coordinates of the partition's frame
+(`frame`, a rotation as in formats/partition.py; None for the world's axes).
 """
 from __future__ import annotations
 
@@ -12,7 +15,7 @@ import numpy as np
 from formats import jsonl
 
 FORMAT = "walkthrough.cell"
-VERSION = "1.0"
+VERSION = "1.1"    # 1.1: the optional frame; a file without one is written as 1.0
 MAJOR = 1
 FACES = ("-x", "+x", "-y", "+y", "-z", "+z")
 METHODS = ("sampling", "conservative", "hybrid")
@@ -74,6 +77,7 @@ class CellFile:
     provenance: list = field(default_factory=list)
     shard: tuple[int, int] | None = None   # first and last cell id of a shard
     counts: dict | None = None
+    frame: np.ndarray | None = None    # (3, 3) rotation of the partition; None: the identity
 
     def header(self) -> dict:
         extra: dict = {"method": self.method, "parameters": self.parameters,
@@ -82,7 +86,20 @@ class CellFile:
             extra["shard"] = {"first": self.shard[0], "last": self.shard[1]}
         if self.counts is not None:
             extra["counts"] = self.counts
-        return jsonl.make_header(FORMAT, VERSION, self.units, self.provenance, **extra)
+        if self.frame is not None:
+            extra["frame"] = np.asarray(self.frame, dtype=np.float64)
+        return jsonl.make_header(FORMAT, VERSION if self.frame is not None else "1.0",
+                                 self.units, self.provenance, **extra)
+
+    def to_local(self, points) -> np.ndarray:
+        """World points or directions (..., 3) in the frame's coordinates."""
+        p = np.asarray(points, dtype=np.float64)
+        return p if self.frame is None else p @ np.asarray(self.frame).T
+
+    def to_world(self, points) -> np.ndarray:
+        """Points or directions (..., 3) in the frame's coordinates, in world coordinates."""
+        p = np.asarray(points, dtype=np.float64)
+        return p if self.frame is None else p @ np.asarray(self.frame)
 
 
 def dumps(cf: CellFile) -> bytes:
@@ -112,8 +129,15 @@ def read(source, name: str | None = None) -> CellFile:
         raise jsonl.FormatError(path, None, None,
                                 f"{len(cells)} cells, expected {last - first + 1} "
                                 f"(cells {first}..{last})")
+    frame = None
+    if "frame" in header:
+        frame = np.asarray(header["frame"], dtype=np.float64)
+        if frame.shape != (3, 3) or not np.all(np.isfinite(frame)) or (
+                np.abs(frame @ frame.T - np.eye(3)).max() > 1e-9 or np.linalg.det(frame) < 0):
+            raise jsonl.FormatError(path, 1, "frame", "is not a rotation (its rows must be "
+                                    "unit, perpendicular and right-handed)")
     return CellFile(header["units"], header["method"], header["parameters"], n_cells,
-                    n_polygons, cells, header["provenance"], shard, header.get("counts"))
+                    n_polygons, cells, header["provenance"], shard, header.get("counts"), frame)
 
 
 def _cell(ln: jsonl.Line, path: str, expected: int, n_cells: int, n_polygons: int) -> Cell:

@@ -24,6 +24,7 @@ from formats import jsonl
 
 FORMAT = "walkthrough.display"
 VERSION = "1.1"    # 1.1: the blob's SHA-256 in the header (blob_sha256)
+FRAME_VERSION = "1.2"   # 1.2: the optional frame of the partition (written only with one)
 MAJOR = 1
 ALIGN = 8
 SIDES = ("front", "back")
@@ -96,6 +97,7 @@ class DisplayFile:
     provenance: list = field(default_factory=list)
     viewpoints: list[dict] = field(default_factory=list)  # the .template's viewpoint records
     presets: list[dict] = field(default_factory=list)     # the .template's levels records
+    frame: np.ndarray | None = None    # (3, 3): the partition's frame; None: the identity
 
     def counts(self) -> dict:
         return {"vertices": len(self.vertices), "nodes": len(self.nodes),
@@ -120,10 +122,23 @@ class DisplayFile:
             return self.colors
         return decode_compact(self.chroma, self.intensity, self.scale)
 
+    def to_local(self, points) -> np.ndarray:
+        """World points or directions (..., 3) in the frame of the cells and tree."""
+        p = np.asarray(points, dtype=np.float64)
+        return p if self.frame is None else p @ np.asarray(self.frame).T
+
+    def to_world(self, points) -> np.ndarray:
+        """Points or directions (..., 3) of the frame of the cells, in world coordinates."""
+        p = np.asarray(points, dtype=np.float64)
+        return p if self.frame is None else p @ np.asarray(self.frame)
+
     def locate(self, point) -> int | None:
-        """The cell holding a point (ties on a plane go above), None outside the bounds."""
-        p = np.asarray(point, dtype=np.float64)
-        if np.any(p < self.bounds[0]) or np.any(p > self.bounds[1]):
+        """The cell holding a world point (ties on a plane go above), None outside
+        the bounds (the cells' bounds in the frame where there is one)."""
+        p = self.to_local(point)
+        lo, hi = self.bounds if self.frame is None or not len(self.cell_boxes) else (
+            self.cell_boxes[:, 0].min(axis=0), self.cell_boxes[:, 1].max(axis=0))
+        if np.any(p < lo) or np.any(p > hi):
             return None
         node = 0
         while self.tree[node, 0] >= 0:
@@ -201,11 +216,14 @@ def dumps(df: DisplayFile) -> bytes:
         extra["viewpoints"] = df.viewpoints
     if df.presets:
         extra["presets"] = df.presets
+    if df.frame is not None:
+        extra["frame"] = np.asarray(df.frame, dtype=np.float64)
     extra["counts"] = df.counts()
     blob = b"".join(chunks)
     extra["blob_sha256"] = hashlib.sha256(blob).hexdigest()
     extra["arrays"] = table
-    header = jsonl.make_header(FORMAT, VERSION, df.units, df.provenance, **extra)
+    header = jsonl.make_header(FORMAT, VERSION if df.frame is None else FRAME_VERSION,
+                               df.units, df.provenance, **extra)
     line = jsonl.dump_line(header)[:-1]
     line += b" " * (-(len(line) + 1) % ALIGN) + b"\n"
     return line + blob
@@ -229,7 +247,7 @@ def read(source, name: str | None = None) -> DisplayFile:
                      np.asarray(header["bounds"], dtype=np.float64),
                      provenance=header["provenance"], scale=header.get("scale"),
                      viewpoints=header.get("viewpoints", []), presets=header.get("presets", []),
-                     **arrays)
+                     frame=_frame(header, path), **arrays)
     if df.encoding == "compact" and df.scale is None:
         raise jsonl.FormatError(path, 1, "scale", "the compact encoding needs a scale")
     if df.counts() != header["counts"]:
@@ -238,6 +256,18 @@ def read(source, name: str | None = None) -> DisplayFile:
     _check(df, path)
     _check_blob(header, blob, path)
     return df
+
+
+def _frame(header: dict, path: str) -> np.ndarray | None:
+    """The header's frame checked to be a rotation (None where there is none)."""
+    if "frame" not in header:
+        return None
+    frame = np.asarray(header["frame"], dtype=np.float64)
+    if frame.shape != (3, 3) or not np.all(np.isfinite(frame)) or (
+            np.abs(frame @ frame.T - np.eye(3)).max() > 1e-9 or np.linalg.det(frame) < 0):
+        raise jsonl.FormatError(path, 1, "frame", "is not a rotation (its rows must be unit, "
+                                "perpendicular and right-handed)")
+    return frame
 
 
 def _check_blob(header: dict, blob: memoryview, path: str) -> None:

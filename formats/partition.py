@@ -7,6 +7,12 @@ The tree is stored as its nodes in depth-first preorder, node ids 0..n-1 in
 that order; an inner node splits its box by a plane `axis = offset` into the
 child `below` (coordinate < offset) and the child `above` (coordinate >=
 offset); a leaf is a cell, cells numbered 0.. in preorder.
+
+The planes are those of the partition's frame: a rotation whose rows are
+the frame's x, y and z axes in world coordinates (the identity, and no
+`frame` field, for a model partitioned in the world's axes). Bounds, boxes
+and offsets are in frame coordinates, `frame @ p` for a world point p;
+`to_local` and `to_world` are the one place points and directions cross.
 """
 from __future__ import annotations
 
@@ -17,8 +23,10 @@ import numpy as np
 from formats import jsonl
 
 FORMAT = "walkthrough.partition"
-VERSION = "1.0"
+VERSION = "1.1"    # 1.1: the optional frame; a file without one is written as 1.0
 MAJOR = 1
+# A frame's rows are unit and perpendicular to within this
+FRAME_TOLERANCE = 1e-9
 AXES = ("x", "y", "z")
 
 
@@ -86,13 +94,37 @@ class Partition:
     nodes: list[Node]
     provenance: list = field(default_factory=list)
     counts: dict | None = None
+    frame: np.ndarray | None = None    # (3, 3) rotation, rows the axes; None: the identity
 
     def header(self) -> dict:
         extra = {"bounds": self.bounds, "weights": self.weights,
                  "threshold": self.threshold, "limits": self.limits}
         if self.counts is not None:
             extra["counts"] = self.counts
-        return jsonl.make_header(FORMAT, VERSION, self.units, self.provenance, **extra)
+        if self.frame is not None:
+            extra["frame"] = np.asarray(self.frame, dtype=np.float64)
+        return jsonl.make_header(FORMAT, VERSION if self.frame is not None else "1.0",
+                                 self.units, self.provenance, **extra)
+
+    def to_local(self, points) -> np.ndarray:
+        """World points or directions (..., 3) in the frame's coordinates."""
+        p = np.asarray(points, dtype=np.float64)
+        return p if self.frame is None else p @ np.asarray(self.frame).T
+
+    def to_world(self, points) -> np.ndarray:
+        """Points or directions (..., 3) in the frame's coordinates, in world coordinates."""
+        p = np.asarray(points, dtype=np.float64)
+        return p if self.frame is None else p @ np.asarray(self.frame)
+
+    def world_box(self, box) -> np.ndarray:
+        """(2, 3): the world axis-aligned box around a box of the frame."""
+        box = np.asarray(box, dtype=np.float64)
+        if self.frame is None:
+            return box
+        corners = np.array([[box[i][0], box[j][1], box[k][2]]
+                            for i in (0, 1) for j in (0, 1) for k in (0, 1)])
+        world = self.to_world(corners)
+        return np.array([world.min(axis=0), world.max(axis=0)])
 
     def leaves(self) -> list[Node]:
         """The leaf nodes in cell order (cell i is element i)."""
@@ -102,9 +134,10 @@ class Partition:
         """The cell that holds a point, by descent from the root.
 
         A point exactly on a splitting plane goes to the child above it; a
-        point outside the model's bounds is in no cell (None).
+        point outside the model's bounds is in no cell (None). The point is
+        in world coordinates.
         """
-        p = np.asarray(point, dtype=np.float64)
+        p = self.to_local(point)
         if np.any(p < self.bounds[0]) or np.any(p > self.bounds[1]):
             return None
         node = self.nodes[0]
@@ -149,8 +182,24 @@ def read(source, name: str | None = None) -> Partition:
         raise jsonl.FormatError(path, None, None, "no nodes (a partition has at least a root)")
     bounds = np.asarray(header["bounds"], dtype=np.float64)
     _check_tree(nodes, line_of, bounds, path)
+    frame = read_frame(header, path)
     return Partition(header["units"], bounds, header["weights"], header["threshold"],
-                     header["limits"], nodes, header["provenance"], header.get("counts"))
+                     header["limits"], nodes, header["provenance"], header.get("counts"),
+                     frame)
+
+
+def read_frame(header: dict, path: str) -> np.ndarray | None:
+    """The header's frame checked to be a rotation (None where there is none)."""
+    if "frame" not in header:
+        return None
+    frame = np.asarray(header["frame"], dtype=np.float64)
+    if frame.shape != (3, 3) or not np.all(np.isfinite(frame)):
+        raise jsonl.FormatError(path, 1, "frame", "is not three rows of three numbers")
+    if (np.abs(frame @ frame.T - np.eye(3)).max() > FRAME_TOLERANCE
+            or np.linalg.det(frame) < 0.0):
+        raise jsonl.FormatError(path, 1, "frame", "is not a rotation (its rows must be unit, "
+                                "perpendicular and right-handed)")
+    return frame
 
 
 def _check_tree(nodes: list[Node], line_of: list[int], bounds: np.ndarray, path: str) -> None:
@@ -205,6 +254,9 @@ def summary(part: Partition) -> list[str]:
              f"depth: {max(n.depth for n in part.nodes)}",
              "bounds: [" + ", ".join(f"{x:.6g}" for x in b[0]) + "] .. [" +
              ", ".join(f"{x:.6g}" for x in b[1]) + f"] {part.units}",
+             *([] if part.frame is None else
+               ["frame: " + ", ".join("xyz"[k] + " = (" + ", ".join(f"{c:.6g}" for c in row + 0.0)
+                                      + ")" for k, row in enumerate(part.frame))]),
              "splits per axis: " + ", ".join(f"{a}:{c}" for a, c in per_axis.items()),
              "weights: " + ", ".join(f"{k} {v:g}" for k, v in part.weights.items()) +
              f"  threshold: {part.threshold:g}",

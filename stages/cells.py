@@ -54,20 +54,28 @@ DESCRIPTION
                     portal narrowed to the part that sees the clipped
                     portal through the one before; a polygon of a cell
                     reached is kept unless one separating plane has it
-                    wholly on the hidden side, or the opaque polygons
-                    lying in one plane inside the cell, joined, hide it
-                    from all of the portal the sequence entered by (an
-                    occluder hides a portal too, ending the sequence).
-                    Portals are replaced by their convex hulls, occluders
-                    are used one plane at a time and all tests err toward
-                    inclusion (by 4e-10 of the model's size), so it may
-                    keep hidden polygons but never misses a visible one.
+                    wholly on the hidden side, or occluders inside the
+                    cell hide it from all of the portal the sequence
+                    entered by, or from all of the part of the source
+                    portal it started from (an occluder hides a portal
+                    too, ending the sequence). Occluders are the opaque
+                    polygons lying in one plane inside the cell, joined;
+                    one plane hides what every line crosses it within its
+                    cover, and several planes together hide what lies in
+                    a box they enclose (a cubicle's panels, open to the
+                    ceiling or lidded) when every line enters the box
+                    through their cover. Portals are replaced by their
+                    convex hulls and all tests err toward inclusion (by
+                    4e-10 of the model's size), so it may keep hidden
+                    polygons but never misses a visible one.
                     Sequences thinner than 1e-7 of the model's size (lines
                     grazing a wall plane) end. The result is the same,
                     polygon for polygon, when the model and its partition
                     are turned by quarter turns, moved or scaled, or the
-                    model is turned by any angle and then brought back
-                    onto its own axes (partition(1)).
+                    model is turned by any angle and partitioned in its
+                    own axes (partition(1), whose frame cells honours:
+                    boxes and portals are written in the frame's
+                    coordinates, schemas/cell.md).
       hybrid        sampling, then rays aimed from the portals at each
                     polygon the conservative method keeps and sampling
                     missed; between the two in size.

@@ -118,7 +118,10 @@ def _work(args, msgs: cli.Messages) -> None:
     displaybuild.check_memory(sum(len(i.data) for i in inputs), bool(args.flat),
                               cli.memory_budget(args.max_memory))
     readers = READERS[bool(args.flat)]
-    files = [cli.read_format(reader, i) for reader, i in zip(readers, inputs)]
+    files = []
+    for reader, i in zip(readers, inputs):
+        files.append(cli.read_format(reader, i))
+        cli.let_go(i)
     own = cli.provenance_entry(PROG, args.argv, inputs)
     provenance = cli.chain_provenance([f.provenance for f in files], own)
     files += [None] * (5 - len(files))

@@ -56,16 +56,21 @@ DESCRIPTION
     four times as many cells. A cell of at most 4 polygons cannot be a
     room closed by axis-aligned faces and is not split.
 
-    The planes are the world's x, y and z planes. A model whose walls lie
-    in none of them (a building drawn turned on its site) has only its
-    floors and ceilings for candidates, and its cells are whole storeys,
-    each seeing all of itself. partition finds the model's own axes, the
-    three perpendicular families of planes that carry the most polygon
-    area, and warns when they are turned from x, y, z, naming the angle:
-    such a model should be turned onto its own axes before it is
-    partitioned (its drawing rotated so that its walls run along x and y).
-    In its own axes a model gets the same cells and, from cells, the same
-    potentially visible sets whatever its turn on the site.
+    The planes are those of the model's own axes: the three perpendicular
+    families of planes that carry the most polygon area. A model whose
+    axes are turned from x, y, z by more than --tolerance (read as an
+    angle in radians: a wall turned by more leaves its world plane by more
+    than the tolerance across the model) is cut in its own axes: the
+    partition records the turn as its frame (schemas/partition.md), its
+    boxes and planes are in the frame's coordinates, and cells, mkdisplay,
+    mkpath and render turn points into the frame before they look a cell
+    up. A building turned on its site thus gets the cells and, from cells,
+    the potentially visible sets it has unturned. Quarter turns name the
+    same planes and need no frame; a model within the tolerance of x, y, z
+    is cut in the world's axes and its file has no frame. With --frame
+    world the world's planes are used whatever the turn, and a turned
+    model (only its floors and ceilings then bound cells, which are whole
+    storeys) is warned about, naming the angle.
 
     Coplanarity is decided with --tolerance, a fraction of the model's
     bounding-box diagonal: polygon bounds within it of a plane are snapped to
@@ -88,6 +93,7 @@ FILES
 EXAMPLES
     partition --sc office.sc office.poly > office.partition
     partition --threshold 0.7 --min-cell-size 1 hall.poly -o hall.partition
+    partition --frame world site.poly > site.partition
     dxf2poly threeroom.dxf | partition | walkinfo -
 
 SEE ALSO
@@ -131,6 +137,9 @@ OPTIONS = [
                  "converted with the model's units)."),
     cli.Opt("--max-polygons", type=int, default=_DEFAULT_LIMITS.max_polygons, metavar="N",
             help="A cell holding at most this many polygons is not split."),
+    cli.Opt("--frame", choices=("model", "world"), default="model", metavar="model|world",
+            help="Cut in the model's own axes where they are turned from x, y, z "
+                 "(model), or always in the world's (world)."),
     cli.Opt("--tolerance", type=float, default=_DEFAULT_LIMITS.tolerance, metavar="FRACTION",
             help="Coplanarity tolerance, as a fraction of the model's bounding-box diagonal."),
 ]
@@ -154,13 +163,18 @@ def _work(args, msgs: cli.Messages):
     opaque = opaque_mask(pf, surfaces, args.sc or "", inputs[0].name)
     if not pf.polygons:
         msgs.count("empty model (one cell)")
-    axes, turned = subdivide.model_axes([p.vertices for p in pf.polygons])
-    if turned > 0.0:
+    frame, turned = subdivide.frame_for([p.vertices for p in pf.polygons], args.tolerance)
+    if frame is not None:
         names = ", ".join(f"{'xyz'[k]} = ({a[0]:.4g}, {a[1]:.4g}, {a[2]:.4g})"
-                          for k, a in enumerate(axes + 0.0))
-        msgs.warn(f"{inputs[0].name}: the model's own axes are turned {turned:.4g} degrees "
-                  f"from x, y, z ({names}): only its polygons in x, y and z planes can "
-                  "bound cells; turn the model onto its own axes first")
+                          for k, a in enumerate(frame + 0.0))
+        if args.frame == "world":
+            msgs.warn(f"{inputs[0].name}: the model's own axes are turned {turned:.4g} degrees "
+                      f"from x, y, z ({names}): only its polygons in x, y and z planes can "
+                      "bound cells (without --frame world it is cut in its own axes)")
+            frame = None
+        else:
+            msgs.info(f"cut in the model's own axes, turned {turned:.4g} degrees from "
+                      f"x, y, z ({names})")
     weights = subdivide.Weights(args.occlusion, args.balance, args.split)
     limits = subdivide.Limits(args.max_depth,
                               args.min_cell_size / jsonl.UNITS_M.get(pf.units, 1.0),
@@ -169,7 +183,7 @@ def _work(args, msgs: cli.Messages):
     own = cli.provenance_entry(PROG, args.argv, inputs)
     t0 = time.perf_counter()
     part, tree = subdivide.partition_model(pf, opaque, weights, args.threshold, limits,
-                                 cli.chain_provenance(upstream, own), msgs.progress)
+                                 cli.chain_provenance(upstream, own), msgs.progress, frame)
     elapsed = time.perf_counter() - t0
     data = partition.dumps(part)
     per_cell = [n.polygons for n in tree.leaves()]

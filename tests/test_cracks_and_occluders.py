@@ -8,7 +8,8 @@ not a crack. The leak file is a viewer path that stops before each opening.
 
 Occluders: a screen standing inside a room hides from the next room what
 lies wholly behind it as seen through the doorway between them; what shows
-past its edge stays in the PVS, no pixel of the views from the first room
+past its edge stays in the PVS; the panels of a cubicle together hide its
+desk, which no one panel hides; no pixel of the views from the first room
 shows a polygon its PVS lacks, and the result is the same in every
 quarter-turned frame.
 """
@@ -148,3 +149,89 @@ def test_occluders_never_drop_a_visible_polygon_in_random_buildings():
     sampled = find(part, pf, "sampling", samples=20000)
     for s, c in zip(sampled.cells, conservative.cells):
         assert set(s.pvs) <= set(c.pvs)
+
+
+
+def cubicle(frame: Frame = IDENTITY, panel: float = 1.2, lid: bool = False):
+    """Room A (x 0..3) opens into room B (x 3..9) over the whole wall below 2 m;
+    in B a cubicle of four panels `panel` high (x 5..7, y 1..3) holds a desk
+    top at 0.5 m (polygon 12) and a lamp at 2.2 m above the panels (polygon
+    13); polygon 11 is a lid on the panels, or a tile on the floor of B."""
+    rects = [rect(2, 0.0, (0, 0), (9, 4)), rect(2, 2.5, (0, 0), (9, 4)),
+             rect(0, 0.0, (0, 0), (4, 2.5)), rect(0, 9.0, (0, 0), (4, 2.5)),
+             rect(1, 0.0, (0, 0), (9, 2.5)), rect(1, 4.0, (0, 0), (9, 2.5)),
+             rect(0, 3.0, (0, 2.0), (4, 2.5)),
+             rect(0, 5.0, (1, 0), (3, panel)), rect(0, 7.0, (1, 0), (3, panel)),
+             rect(1, 1.0, (5, 0), (7, panel)), rect(1, 3.0, (5, 0), (7, panel)),
+             rect(2, panel, (5, 1), (7, 3)) if lid else rect(2, 0.1, (8.0, 0.2), (8.5, 0.7)),
+             rect(2, 0.5, (5.5, 1.5), (6.5, 2.5)), rect(2, 2.2, (5.5, 1.5), (6.5, 2.5))]
+    part = hand_partition((0, 3.0, None, None), np.zeros(3), np.array([9.0, 4.0, 2.5]), frame)
+    return polyfile(rects, frame), part
+
+
+def test_panels_together_hide_a_cubicle_desk():
+    """Bound: the desk inside the cubicle is out of room A's PVS though no single
+    panel hides it (lines from the wide opening enter the cubicle through its
+    front and its side panels); the lamp above the panels stays; zero
+    false-invisible pixels from either room; the same PVS in every quarter turn."""
+    from walklib.visibility import portals, pvs
+    pf, part = cubicle()
+    cf = find(part, pf)
+    assert 12 not in cf.cells[0].pvs and 13 in cf.cells[0].pvs
+    assert set(range(12)) <= set(cf.cells[0].pvs)
+    # No one plane hides the desk from the opening
+    boxes = np.array([n.box for n in part.leaves()])
+    vis = pvs.Visibility.build(portals.Geometry.build(boxes, pf.polygons,
+                                                      np.ones(len(pf.polygons), bool)))
+    source = vis.portals[0][0]
+    grids = vis.occluders(1)
+    desk = vis.geo.vertices[12]
+    assert not any(pvs._plane_hides(desk, 0, len(desk), source.hull, q, *grids[:8],
+                                    4 * vis.noise) for q in range(len(grids[0])))
+    report = truth.check(cf, pf, np.ones(len(pf.polygons), bool), None, 16, 24,
+                         cli.Messages("pvscheck", quiet=True))
+    assert report.false_max == 0.0
+    home = pvs_by_box(cf, IDENTITY)
+    for frame in TURNS:
+        pf_t, part_t = cubicle(frame)
+        assert pvs_by_box(find(part_t, pf_t), frame) == home
+
+
+def test_a_cubicle_seen_over_its_panels_is_visible():
+    """The enclosure is open above: with panels of 0.8 m, lines from the top of
+    the opening fall on the desk over the front panel and it is kept (and no
+    pixel shows a polygon the PVS lacks); with a lid on the panels it is hidden."""
+    pf, part = cubicle(panel=0.8)
+    cf = find(part, pf)
+    assert 12 in cf.cells[0].pvs
+    report = truth.check(cf, pf, np.ones(len(pf.polygons), bool), None, 16, 24,
+                         cli.Messages("pvscheck", quiet=True))
+    assert report.false_max == 0.0
+    pf, part = cubicle(panel=0.8, lid=True)
+    assert 12 not in find(part, pf).cells[0].pvs
+
+
+def test_hull_and_rectangle_clip_of_crossings():
+    """The 2-d helpers of occluder fusion: the hull holds every point and is
+    convex, counter-clockwise; its clip to a rectangle lies in the rectangle
+    and keeps the hull's points that were in it."""
+    from walklib.visibility import pvs
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        pts = rng.uniform(-1, 1, (int(rng.integers(3, 20)), 2))
+        hull = pvs._hull_2d(pts)
+        edges = np.roll(hull, -1, axis=0) - hull
+        for p in pts:
+            cross = edges[:, 0] * (p[1] - hull[:, 1]) - edges[:, 1] * (p[0] - hull[:, 0])
+            assert np.all(cross >= -1e-12)
+        box = (-0.5, 0.4, -0.3, 0.6)
+        clipped = pvs._clip_rect(hull, *box)
+        if len(clipped):
+            for axis, (lo, hi) in enumerate(((box[0], box[1]), (box[2], box[3]))):
+                assert np.all(clipped[:, axis] >= lo - 1e-12)
+                assert np.all(clipped[:, axis] <= hi + 1e-12)
+        inside = hull[(hull[:, 0] >= box[0]) & (hull[:, 0] <= box[1]) &
+                      (hull[:, 1] >= box[2]) & (hull[:, 1] <= box[3])]
+        for p in inside:
+            assert np.min(np.linalg.norm(clipped - p, axis=1)) < 1e-12
+    assert len(pvs._hull_2d(np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]))) == 2

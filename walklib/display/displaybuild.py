@@ -247,6 +247,9 @@ def _display_lists(faces: list[_Face], part: partition.Partition, cells: cell.Ce
         raise cli.StageError(f"{cell_name}:1: field 'polygons': says {cells.n_polygons}, the "
                              "patches name polygon "
                              f"{max(f.polygon for f in faces)}")
+    if (cells.frame is None) != (part.frame is None) or (
+            part.frame is not None and not np.array_equal(cells.frame, part.frame)):
+        raise cli.StageError(f"{cell_name}:1: field 'frame': differs from the partition's")
     faces_of: dict[int, list[int]] = {}
     for j, f in enumerate(faces):
         faces_of.setdefault(f.polygon, []).append(j)
@@ -294,7 +297,7 @@ def _assemble(faces: list[_Face], k: int, part: partition.Partition, cells: cell
     cell_offsets, cell_polygons = _display_lists(faces, part, cells, msgs, cell_name)
     tree, tree_offsets = _tree(part)
     return display.DisplayFile(
-        encoding="full", bounds=part.bounds,
+        encoding="full", bounds=part.world_box(part.bounds), frame=part.frame,
         vertices=np.concatenate(vertices).astype(np.float32) if vertices
         else np.zeros((0, 3), np.float32),
         face_offsets=np.concatenate([[0], np.cumsum(sizes)]).astype(np.uint32),

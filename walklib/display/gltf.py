@@ -278,7 +278,8 @@ def build(df: display_format.DisplayFile, provenance: list, generator: str = "wa
                   "home": home.tolist()},
         cells=[{"box": df.cell_boxes[c].tolist(), "pvs": df.cell_list(c).tolist()}
                for c in range(len(df.cell_boxes))],
-        partition={"tree": df.tree.tolist(), "offsets": df.tree_offsets.tolist()},
+        partition={"tree": df.tree.tolist(), "offsets": df.tree_offsets.tolist(),
+                   **({} if df.frame is None else {"frame": df.frame.tolist()})},
         groups=groups, viewpoints=df.viewpoints, presets=df.presets)
     document = {
         "asset": {"version": "2.0", "generator": generator},

@@ -22,7 +22,7 @@ import numpy as np
 
 from formats import cell, jsonl, partition, path, poly, sc
 from walklib import cli
-from walklib.visibility import portals, pvs
+from walklib.visibility import portals, pvs, subdivide
 
 # Openings to the outside, and cracks between cells, named one by one on
 # stderr; the rest are counted
@@ -43,6 +43,7 @@ class Leak:
     face   : the face of `cell` it lies in; area : model units^2
     width  : a crack's width (the largest disc inside it), None otherwise
     at     : (3,) world point in the opening; inward : (3,) unit normal into `cell`
+             (both in world coordinates, whatever the partition's frame)
     depth  : the extent of `cell` across the face (model units)
     """
 
@@ -170,8 +171,10 @@ def compute(part: partition.Partition, pf: poly.PolyFile, opaque: np.ndarray,
     if shard is not None and last >= n_cells:
         raise cli.StageError(f"--cells {first}:{last}: the partition has cells "
                              f"0..{n_cells - 1}", cli.EXIT_USAGE)
+    # Everything is found in the partition's frame; the leaks are turned back
     boxes_world = np.array([n.box for n in leaves])
-    geo = portals.Geometry.build(boxes_world, pf.polygons, opaque)
+    geo = portals.Geometry.build(boxes_world, subdivide.in_frame(pf, part.frame).polygons,
+                                 opaque)
     vis = pvs.Visibility.build(geo)
     _SHARED.update(vis=vis, method=method, samples=samples, seed=seed, timings=timings,
                    boxes=boxes_world)
@@ -192,6 +195,9 @@ def compute(part: partition.Partition, pf: poly.PolyFile, opaque: np.ndarray,
     if crack_width is None:
         crack_width = CRACK_WIDTH_M / jsonl.UNITS_M.get(pf.units, 1.0)
     found = leaks_found(vis, first, last, crack_width)
+    if part.frame is not None:
+        for k in found:
+            k.at, k.inward = part.to_world(k.at), part.to_world(k.inward)
     leaks = [k for k in found if k.neighbor < 0]
     for kind, group in (("openings to the outside", leaks),
                         ("cracks between cells", [k for k in found if k.neighbor >= 0])):
@@ -207,7 +213,7 @@ def compute(part: partition.Partition, pf: poly.PolyFile, opaque: np.ndarray,
     parameters: dict = {"seed": seed} if method == "conservative" else \
         {"samples": samples, "seed": seed}
     result = cell.CellFile(pf.units, method, parameters, n_cells, len(pf.polygons), out,
-                           provenance, shard, counts)
+                           provenance, shard, counts, part.frame)
     for line in cell.summary(result):
         msgs.info(line)
     return result
@@ -222,7 +228,8 @@ def merge(shards: list[cell.CellFile], names: list[str]) -> cell.CellFile:
     for i in order:
         s, name = shards[i], names[i]
         if (s.method, s.parameters, s.n_cells, s.n_polygons, s.units) != \
-                (head.method, head.parameters, head.n_cells, head.n_polygons, head.units):
+                (head.method, head.parameters, head.n_cells, head.n_polygons, head.units) \
+                or not _same_frame(s.frame, head.frame):
             raise cli.StageError(f"{name}: not a shard of the same run as {names[order[0]]} "
                                  "(method, parameters or model differ)")
         first, last = s.shard or (0, s.n_cells - 1)
@@ -237,4 +244,27 @@ def merge(shards: list[cell.CellFile], names: list[str]) -> cell.CellFile:
         raise cli.StageError(f"shards end at cell {expect - 1}, the model has "
                              f"{head.n_cells} cells")
     return cell.CellFile(head.units, head.method, head.parameters, head.n_cells,
-                         head.n_polygons, cells_out, head.provenance, None, counts or None)
+                         head.n_polygons, cells_out, whole_run_provenance(head.provenance),
+                         None, counts or None, head.frame)
+
+
+def _same_frame(a, b) -> bool:
+    if a is None or b is None:
+        return a is None and b is None
+    return bool(np.array_equal(a, b))
+
+
+def whole_run_provenance(provenance: list[dict]) -> list[dict]:
+    """A shard's provenance as the whole run's: its own step (the last) without
+    the --cells range, so that shards merged are the same bytes as one run."""
+    if not provenance or provenance[-1].get("program") != "cells":
+        return provenance
+    args, out, skip = provenance[-1].get("args", []), [], False
+    for a in args:
+        if skip:
+            skip = False
+        elif a == "--cells":
+            skip = True
+        elif not a.startswith("--cells="):
+            out.append(a)
+    return provenance[:-1] + [{**provenance[-1], "args": out}]

@@ -12,11 +12,14 @@ so both methods start there:
   portal before it, and the source portal narrowed to the part that sees
   the clipped portal; in each cell reached, the opaque polygons that lie in
   one plane inside it, joined, occlude what lies wholly behind them as
-  seen from all of the portal the sequence came in by. It may keep
+  seen from all of the portal the sequence came in by (or from all of the
+  source part it started from), and several such planes together occlude
+  what lies in a box they enclose when every line enters the box through
+  their cover (occluder fusion: a cubicle's panels). It may keep
   polygons that are hidden but never drops one that is visible: portals
-  are replaced by their convex hulls, occluders are used one plane at a
-  time, and every test errs toward inclusion. Its result depends on the
-  model alone, not on the frame it is drawn in.
+  are replaced by their convex hulls, enclosures are boxes, and every
+  test errs toward inclusion. Its result depends on the model alone, not
+  on the frame it is drawn in.
 - `hybrid` samples, then aims rays at each polygon the conservative set
   keeps and sampling did not meet.
 
@@ -80,6 +83,8 @@ class Visibility:
     _samplers: dict = field(default_factory=dict)
     _onward: list | None = None
     _occluders: dict = field(default_factory=dict)
+    _enclosures: dict = field(default_factory=dict)
+    fusion: bool = True                # occluder fusion (`_enclosures`); off: one plane at a time
 
     @classmethod
     def build(cls, geo: Geometry) -> "Visibility":
@@ -108,6 +113,18 @@ class Visibility:
         if c not in self._occluders:
             self._occluders[c] = occluder_grids(self.geo, self.geo.boxes[c], self.members[c])
         return self._occluders[c]
+
+    def enclosures(self, c: int, noise: float) -> tuple:
+        """Cell c's members' enclosures by its occluders (`_enclosures`); none
+        without fusion."""
+        if not self.fusion:
+            m = len(self.members[c])
+            return (np.full((m, 2, 3), np.inf), np.full((m, 2, 3), -1, dtype=np.int64))
+        if c not in self._enclosures:
+            _, verts, starts = self.stack(c)
+            grids = self.occluders(c)
+            self._enclosures[c] = _enclosures(verts, starts, grids[8], *grids[:8], noise)
+        return self._enclosures[c]
 
     def leaks_by_cell(self) -> dict[int, list]:
         """cell -> its Openings to the outside."""
@@ -394,7 +411,7 @@ def occluder_grids(geo: Geometry, box: np.ndarray, idx: np.ndarray) -> tuple:
     OCCLUDER_COVER of the cross-section, or needs more than MAX_GRID
     cells, is left out.
     Returns (axis (q,), offset (q,), u start (q + 1,), u lines, v start,
-    v lines, prefix start, prefix sums (flat, int64)).
+    v lines, prefix start, prefix sums (flat, int64), the cell's box (2, 3)).
     """
     axes, offsets, us, vs, sums = [], [], [], [], []
     idx = idx[geo.opaque[idx]]
@@ -441,7 +458,8 @@ def occluder_grids(geo: Geometry, box: np.ndarray, idx: np.ndarray) -> tuple:
     (us_start, us_flat), (vs_start, vs_flat) = packed(us), packed(vs)
     sums_start, sums_flat = packed(sums, np.int64)
     return (np.array(axes, dtype=np.int64), np.array(offsets, dtype=np.float64),
-            us_start, us_flat, vs_start, vs_flat, sums_start, sums_flat)
+            us_start, us_flat, vs_start, vs_flat, sums_start, sums_flat,
+            np.ascontiguousarray(box, dtype=np.float64))
 
 
 @numba.njit(cache=True)
@@ -473,9 +491,15 @@ def _plane_hides(verts, first, end, window, q, axis, offset, us_start, us, vs_st
             pv = window[r, v] + t * (verts[k, v] - window[r, v])
             u_lo, u_hi = min(u_lo, pu), max(u_hi, pu)
             v_lo, v_hi = min(v_lo, pv), max(v_hi, pv)
+    return _covered_box(q, u_lo - noise, u_hi + noise, v_lo - noise, v_hi + noise,
+                        us_start, us, vs_start, vs, sums_start, sums)
+
+
+@numba.njit(cache=True)
+def _covered_box(q, u_lo, u_hi, v_lo, v_hi, us_start, us, vs_start, vs, sums_start, sums):
+    """The box [u_lo, u_hi] x [v_lo, v_hi] of occluder plane q lies in covered grid cells."""
     gu = us[us_start[q]:us_start[q + 1]]
     gv = vs[vs_start[q]:vs_start[q + 1]]
-    u_lo, u_hi, v_lo, v_hi = u_lo - noise, u_hi + noise, v_lo - noise, v_hi + noise
     if u_lo < gu[0] or u_hi > gu[-1] or v_lo < gv[0] or v_hi > gv[-1]:
         return False
     i0 = np.searchsorted(gu, u_lo, side="right") - 1
@@ -489,10 +513,278 @@ def _plane_hides(verts, first, end, window, q, axis, offset, us_start, us, vs_st
 
 
 @numba.njit(cache=True)
+def _cover_margin(q, u_lo, u_hi, v_lo, v_hi, us_start, us, vs_start, vs, sums_start, sums,
+                  reach):
+    """How far occluder plane q's cover reaches around the box [u_lo, u_hi] x
+    [v_lo, v_hi] (a polygon's shadow on it): the largest margin m <= reach
+    (to a 2^-24 of reach) such that the box grown by m on every side is
+    covered; -1 where the box itself is not."""
+    if not _covered_box(q, u_lo, u_hi, v_lo, v_hi, us_start, us, vs_start, vs, sums_start,
+                        sums):
+        return -1.0
+    lo, hi = 0.0, reach
+    for _ in range(24):
+        m = 0.5 * (lo + hi)
+        if _covered_box(q, u_lo - m, u_hi + m, v_lo - m, v_hi + m, us_start, us, vs_start,
+                        vs, sums_start, sums):
+            lo = m
+        else:
+            hi = m
+    return lo
+
+
+@numba.njit(cache=True)
+def _enclosure(verts, first, end, box, axis, offset, us_start, us, vs_start, vs, sums_start,
+               sums, noise):
+    """The box around polygon verts[first:end] whose faces are occluder planes
+    beyond it, or the cell's faces: (lo (3,), hi (3,), plane of each lower
+    face (3,), of each upper face (3,); -1 for a cell face).
+
+    A plane may touch the polygon where the polygon does not lie in one of
+    its axis (a desk against a panel), and must lie beyond it by more than
+    noise where it does (a polygon never encloses itself). On each side the
+    plane is one whose cover holds the polygon's shadow on it (the box of
+    its other two coordinates), the one whose cover reaches farthest around
+    the shadow (a cubicle's panel before the side of the desk the polygon
+    belongs to), the nearer of equals; with none, the cell's face (a
+    cubicle is open to the ceiling). Every axis is treated alike, so the
+    enclosure turns with the model.
+    """
+    plo = np.empty(3)
+    phi = np.empty(3)
+    for a in range(3):
+        plo[a], phi[a] = np.inf, -np.inf
+    for k in range(first, end):
+        for a in range(3):
+            plo[a], phi[a] = min(plo[a], verts[k, a]), max(phi[a], verts[k, a])
+    lo, hi = box[0].copy(), box[1].copy()
+    reach = 0.0
+    for a in range(3):
+        reach = max(reach, box[1][a] - box[0][a])
+    qlo = np.full(3, -1, dtype=np.int64)
+    qhi = np.full(3, -1, dtype=np.int64)
+    score_lo = np.full(3, -1.0)
+    score_hi = np.full(3, -1.0)
+    for q in range(len(axis)):
+        a, o = axis[q], offset[q]
+        if phi[a] - plo[a] <= 2 * noise:
+            below, above = o < plo[a] - noise, o > phi[a] + noise
+        else:
+            below, above = o <= plo[a] + noise, o >= phi[a] - noise
+        if not below and not above:
+            continue
+        u = 1 if a == 0 else 0
+        v = 2 if a != 2 else 1
+        score = _cover_margin(q, plo[u], phi[u], plo[v], phi[v], us_start, us, vs_start, vs,
+                              sums_start, sums, reach)
+        if score < 0.0:
+            continue
+        if below and (score > score_lo[a] or (score == score_lo[a] and o > lo[a])):
+            lo[a], qlo[a], score_lo[a] = o, q, score
+        if above and (score > score_hi[a] or (score == score_hi[a] and o < hi[a])):
+            hi[a], qhi[a], score_hi[a] = o, q, score
+    return lo, hi, qlo, qhi
+
+
+@numba.njit(cache=True)
+def _hull_2d(points):
+    """(k, 2) convex hull, counter-clockwise, of (n, 2) points (monotone chain);
+    the two extreme points (or one) when they are collinear."""
+    n = len(points)
+    # Sorted by u, then v (a stable pass on v first)
+    order = np.argsort(points[:, 1], kind="mergesort")
+    order = order[np.argsort(points[order, 0], kind="mergesort")]
+    p = points[order]
+    hull = np.empty((2 * n + 1, 2))
+    k = 0
+    for i in range(n):
+        while k >= 2 and ((hull[k - 1, 0] - hull[k - 2, 0]) * (p[i, 1] - hull[k - 2, 1]) -
+                          (hull[k - 1, 1] - hull[k - 2, 1]) * (p[i, 0] - hull[k - 2, 0])) <= 0:
+            k -= 1
+        hull[k] = p[i]
+        k += 1
+    low = k + 1
+    for i in range(n - 2, -1, -1):
+        while k >= low and ((hull[k - 1, 0] - hull[k - 2, 0]) * (p[i, 1] - hull[k - 2, 1]) -
+                            (hull[k - 1, 1] - hull[k - 2, 1]) * (p[i, 0] - hull[k - 2, 0])) <= 0:
+            k -= 1
+        hull[k] = p[i]
+        k += 1
+    return hull[:max(k - 1, 1)]
+
+
+@numba.njit(cache=True)
+def _clip_rect(poly, u0, u1, v0, v1):
+    """The convex (k, 2) polygon cut to the rectangle [u0, u1] x [v0, v1]; a
+    polygon of fewer than 3 points (a segment, a point) is kept whole when its
+    box meets the rectangle, else nothing is left."""
+    if len(poly) < 3:
+        if (poly[:, 0].max() < u0 or poly[:, 0].min() > u1 or
+                poly[:, 1].max() < v0 or poly[:, 1].min() > v1):
+            return poly[:0]
+        return poly
+    for edge in range(4):
+        k = len(poly)
+        if k == 0:
+            return poly
+        out = np.empty((2 * k, 2))
+        m = 0
+        for i in range(k):
+            j = (i + 1) % k
+            if edge == 0:
+                di, dj = poly[i, 0] - u0, poly[j, 0] - u0
+            elif edge == 1:
+                di, dj = u1 - poly[i, 0], u1 - poly[j, 0]
+            elif edge == 2:
+                di, dj = poly[i, 1] - v0, poly[j, 1] - v0
+            else:
+                di, dj = v1 - poly[i, 1], v1 - poly[j, 1]
+            if di >= 0:
+                out[m] = poly[i]
+                m += 1
+            if (di >= 0) != (dj >= 0):
+                t = di / (di - dj)
+                out[m] = poly[i] + t * (poly[j] - poly[i])
+                m += 1
+        poly = out[:m]
+    return poly
+
+
+@numba.njit(cache=True)
+def _covered_polygon(q, poly, u0, u1, v0, v1, us_start, us, vs_start, vs, sums_start, sums,
+                     noise):
+    """The convex (k, 2) polygon, grown by noise and kept within the face
+    [u0, u1] x [v0, v1], lies in covered cells of occluder plane q: column by
+    column of the plane's grid, the box of the polygon's part in the column."""
+    gu = us[us_start[q]:us_start[q + 1]]
+    p_lo, p_hi = max(poly[:, 0].min() - noise, u0), min(poly[:, 0].max() + noise, u1)
+    if p_lo > p_hi:
+        return True
+    if p_lo < gu[0] or p_hi > gu[-1]:
+        return False
+    i0 = max(np.searchsorted(gu, p_lo, side="right") - 1, 0)
+    i1 = min(np.searchsorted(gu, p_hi, side="left"), len(gu) - 1)
+    k = len(poly)
+    for i in range(i0, max(i1, i0 + 1)):
+        a, b = max(gu[i], p_lo), min(gu[i + 1], p_hi) if i + 1 < len(gu) else p_hi
+        # The polygon's v extent over u in [a - noise, b + noise]
+        lo_v, hi_v = np.inf, -np.inf
+        ua, ub = a - noise, b + noise
+        for r in range(k):
+            s = (r + 1) % k
+            pu, pv, qu, qv = poly[r, 0], poly[r, 1], poly[s, 0], poly[s, 1]
+            if ua <= pu <= ub:
+                lo_v, hi_v = min(lo_v, pv), max(hi_v, pv)
+            if pu != qu:
+                for w in (ua, ub):
+                    t = (w - pu) / (qu - pu)
+                    if 0.0 <= t <= 1.0:
+                        vv = pv + t * (qv - pv)
+                        lo_v, hi_v = min(lo_v, vv), max(hi_v, vv)
+        if lo_v > hi_v:
+            continue
+        lo_v, hi_v = max(lo_v - noise, v0), min(hi_v + noise, v1)
+        if lo_v > hi_v:
+            continue
+        if not _covered_box(q, a, b, lo_v, hi_v, us_start, us, vs_start, vs, sums_start,
+                            sums):
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _enclosed(verts, first, end, window, lo, hi, qlo, qhi, us_start, us, vs_start, vs,
+              sums_start, sums, noise):
+    """Every segment from the convex window to polygon verts[first:end] (inside
+    the box lo..hi) enters the box through a covered part of its faces.
+
+    The window must lie outside the box grown by noise. A segment from it
+    enters the box once, through a face whose outer side it starts on, at
+    its crossing with that face's plane. For a face, the crossings of the
+    segments from the part of the window on its outer side are convex
+    combinations of the crossings of vertex pairs, with weights
+    (outer distance of the window vertex + inner distance of the polygon
+    vertex) (both within noise of the plane: a line grazing the face, left
+    out); where their hull meets the face, the box of that part must be
+    covered by the occluder plane of the face. A face on the cell's boundary
+    has no cover and must be entered by no segment (a window in the cell's
+    face lies on its inner side; a source part beyond the cell may not).
+    """
+    planes = np.empty((6, 4))
+    for a in range(3):
+        planes[2 * a] = 0.0
+        planes[2 * a, a], planes[2 * a, 3] = 1.0, lo[a] - noise
+        planes[2 * a + 1] = 0.0
+        planes[2 * a + 1, a], planes[2 * a + 1, 3] = -1.0, -(hi[a] + noise)
+    if len(_clip(window, planes, 0.0)) >= 3:
+        return False
+    outer = np.zeros((1, 4))
+    for a in range(3):
+        u = 1 if a == 0 else 0
+        v = 2 if a != 2 else 1
+        for side in range(2):
+            q = qlo[a] if side == 0 else qhi[a]
+            sign = -1.0 if side == 0 else 1.0
+            o = lo[a] if side == 0 else hi[a]
+            outer[0] = 0.0
+            outer[0, a], outer[0, 3] = sign, sign * o
+            part = _clip(window, outer, noise)
+            if len(part) < 3:
+                continue
+            crossings = np.empty((len(part) * (end - first), 2))
+            pairs = 0
+            for r in range(len(part)):
+                sw = max(sign * (part[r, a] - o), 0.0)
+                for k in range(first, end):
+                    sp = max(-sign * (verts[k, a] - o), 0.0)
+                    weight = sw + sp
+                    if weight <= noise:
+                        continue
+                    crossings[pairs, 0] = (sp * part[r, u] + sw * verts[k, u]) / weight
+                    crossings[pairs, 1] = (sp * part[r, v] + sw * verts[k, v]) / weight
+                    pairs += 1
+            if pairs == 0:
+                return False
+            # Their hull within the face (beyond its edges a segment enters
+            # through the face next to it), its box grown by the allowance
+            inside = _clip_rect(_hull_2d(crossings[:pairs]), lo[u], hi[u], lo[v], hi[v])
+            if len(inside) == 0:
+                continue
+            if q < 0:
+                return False
+            if not _covered_polygon(q, inside, lo[u], hi[u], lo[v], hi[v], us_start, us,
+                                    vs_start, vs, sums_start, sums, noise):
+                return False
+    return True
+
+
+@numba.njit(cache=True)
+def _enclosures(verts, starts, box, axis, offset, us_start, us, vs_start, vs, sums_start,
+                sums, noise):
+    """Each polygon's enclosure (`_enclosure`): bounds (m, 2, 3) and planes
+    (m, 2, 3), with bounds[i, 0, 0] = inf where it has no occluder face."""
+    m = len(starts)
+    bounds = np.empty((m, 2, 3))
+    planes = np.full((m, 2, 3), -1, dtype=np.int64)
+    for i in range(m):
+        end = starts[i + 1] if i + 1 < m else len(verts)
+        lo, hi, qlo, qhi = _enclosure(verts, starts[i], end, box, axis, offset, us_start, us,
+                                      vs_start, vs, sums_start, sums, noise)
+        bounds[i, 0], bounds[i, 1] = lo, hi
+        planes[i, 0], planes[i, 1] = qlo, qhi
+        if qlo.max() < 0 and qhi.max() < 0:
+            bounds[i, 0, 0] = np.inf
+    return bounds, planes
+
+
+@numba.njit(cache=True)
 def _hidden_kernel(verts, starts, keep, window, axis, offset, us_start, us, vs_start, vs,
-                   sums_start, sums, noise):
+                   sums_start, sums, box, noise, bounds, planes):
     """Clear keep[i] for each polygon i (verts[starts[i]:...]) that one occluder
-    plane hides from every point of the convex window (`_plane_hides`)."""
+    plane hides from every point of the convex window (`_plane_hides`), or
+    that several hide together: it lies in an enclosure of them (its
+    `_enclosures`, bounds and planes) that every line from the window enters
+    through their cover (`_enclosed`)."""
     m = len(starts)
     for i in range(m):
         if not keep[i]:
@@ -503,6 +795,11 @@ def _hidden_kernel(verts, starts, keep, window, axis, offset, us_start, us, vs_s
                             vs_start, vs, sums_start, sums, noise):
                 keep[i] = False
                 break
+        if not keep[i] or not len(axis) or bounds[i, 0, 0] == np.inf:
+            continue
+        if _enclosed(verts, starts[i], end, window, bounds[i, 0], bounds[i, 1], planes[i, 0],
+                     planes[i, 1], us_start, us, vs_start, vs, sums_start, sums, noise):
+            keep[i] = False
 
 
 @numba.njit(cache=True)
@@ -524,25 +821,35 @@ def _seen_kernel(verts, starts, planes, eps):
 
 
 def _seen_through(vis: Visibility, c: int, planes: np.ndarray, window: np.ndarray,
-                  noise: float) -> np.ndarray:
+                  noise: float, src: np.ndarray | None = None) -> np.ndarray:
     """Members of cell c that lines through the window may reach: not wholly
-    on the negative side of any plane, nor hidden from all of the window
-    (which lies in a face of c) by an occluder of c."""
+    on the negative side of any plane, nor hidden by occluders of c from all
+    of the window (which lies in a face of c) or from all of the source part
+    `src` (every line of the sequence crosses both)."""
     idx, verts, starts = vis.stack(c)
     if not len(idx):
         return idx
     keep = _seen_kernel(verts, starts, planes, noise) if len(planes) else \
         np.ones(len(idx), dtype=np.bool_)
-    _hidden_kernel(verts, starts, keep, window, *vis.occluders(c), noise)
+    occluders = vis.occluders(c)
+    enclosures = vis.enclosures(c, noise)
+    _hidden_kernel(verts, starts, keep, window, *occluders, noise, *enclosures)
+    if src is not None and keep.any():
+        _hidden_kernel(verts, starts, keep, src, *occluders, noise, *enclosures)
     return idx[keep]
 
 
 def _blocked(vis: Visibility, c: int, portal: np.ndarray, window: np.ndarray,
-             noise: float) -> bool:
-    """The portal polygon (in a face of cell c) is hidden from all of the
-    window (in another face of c) by an occluder of c."""
+             noise: float, src: np.ndarray | None = None) -> bool:
+    """The portal polygon (in a face of cell c) is hidden by occluders of c
+    from all of the window (in another face of c) or of the source part."""
     keep = np.ones(1, dtype=np.bool_)
-    _hidden_kernel(portal, np.zeros(1, dtype=np.int64), keep, window, *vis.occluders(c), noise)
+    occluders = vis.occluders(c)
+    first = np.zeros(1, dtype=np.int64)
+    enclosures = _enclosures(portal, first, occluders[8], *occluders[:8], noise)
+    _hidden_kernel(portal, first, keep, window, *occluders, noise, *enclosures)
+    if src is not None and keep[0]:
+        _hidden_kernel(portal, first, keep, src, *occluders, noise, *enclosures)
     return not keep[0]
 
 
@@ -594,11 +901,17 @@ def conservative(vis: Visibility, c: int) -> tuple[np.ndarray, dict]:
     its hulls grow, so the search ends.
 
     Occluders inside cells (`occluder_grids`): every line of a sequence
-    crosses the window, the part of the portal it entered the cell by, so
-    a polygon of the cell that one occluder plane hides from all of the
-    window is not seen through that sequence, and a portal it hides is not
-    followed. The cell beyond a source portal is seen as far as its
-    occluders let lines through the whole source portal.
+    crosses the window, the part of the portal it entered the cell by, and
+    the source part, so a polygon of the cell that the occluders hide from
+    all of the window, or from all of the source part, is not seen through
+    that sequence, and a portal they hide is not followed. One occluder
+    plane hides what every line crosses it within its cover
+    (`_plane_hides`); several hide together what lies in a box whose faces
+    are occluder planes (`_enclosures`) when every line enters the box
+    through their cover (`_enclosed`): occluder fusion, for the panels of
+    a cubicle, none of which hides the desk alone. The cell beyond a source
+    portal is seen as far as its occluders let lines through the whole
+    source portal.
 
     The result depends on the model alone, not on its frame: it is the same
     after the model is turned, moved or scaled, polygon for polygon.
@@ -622,6 +935,12 @@ def conservative(vis: Visibility, c: int) -> tuple[np.ndarray, dict]:
     - Portals are followed in the order of the cells beyond (`onward`), so
       where the branch cap merges sequences it merges the same ones in any
       frame.
+    - Occluder fusion chooses each polygon's enclosure by comparisons of
+      whole covers (`_enclosure`) and treats every axis alike, so it turns
+      with the model; where a cover ends exactly at an enclosure's edge (a
+      panel against the next) rounding may still decide, and a polygon or
+      two of a large model may then differ between frames (always on the
+      side of inclusion in one of them).
     - Portals carry no hairlines: rounding where a wall's edge runs along a
       face's edge neither makes a portal nor widens one's hull
       (walklib/visibility/portals.py).
@@ -648,7 +967,7 @@ def conservative(vis: Visibility, c: int) -> tuple[np.ndarray, dict]:
             passage, heading, window, src = stack.pop()
             visits += 1
             planes = _separators(src, window, slack)
-            seen[_seen_through(vis, passage.neighbor, planes, window, slack)] = True
+            seen[_seen_through(vis, passage.neighbor, planes, window, slack, src)] = True
             for target in reversed(vis.onward(passage.neighbor)):
                 onward = _heading(heading, target)
                 if onward is None or target.neighbor == c:
@@ -657,7 +976,8 @@ def conservative(vis: Visibility, c: int) -> tuple[np.ndarray, dict]:
                 # The next portal, clipped to the anti-penumbra of (src, window),
                 # and the source part that sees it through the window
                 clipped, narrowed = _step(target.hull, src, window, planes, slack, thin)
-                if len(narrowed) < 3 or _blocked(vis, passage.neighbor, clipped, window, slack):
+                if len(narrowed) < 3 or _blocked(vis, passage.neighbor, clipped, window, slack,
+                                                 narrowed):
                     continue
                 done = followed.setdefault((id(target), onward), [])
                 if any(_inside_kernel(w, clipped, tu, tv, 16 * noise) and

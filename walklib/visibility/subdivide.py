@@ -34,11 +34,17 @@ candidates whose upper bound (balance and split terms plus the occlusion
 weight times the summed clipped area of their opaque polygons) can still beat
 the best plane found so far.
 
-The planes are those of the world's axes. A building drawn turned on its
-site has walls in no axis plane: only its floors and ceilings are candidates
-and its cells are storeys. `model_axes` finds the model's own axes (the
-three perpendicular families of planes that carry the most polygon area),
-so that the partition program can say when a model is turned and by how much.
+The planes are those of a frame: the world's axes, or the model's own.
+A building drawn turned on its site has walls in no world axis plane (only
+its floors and ceilings would be candidates and its cells would be
+storeys). `model_axes` finds the model's own axes (the three perpendicular
+families of planes that carry the most polygon area), and `partition_model`
+cuts in them when they are turned from the world's by more than the
+coplanarity tolerance read as an angle (`frame_for`): the polygons are
+turned into the frame (`in_frame`), subdivided there, and the partition
+records the frame, so that its boxes and offsets stay in the frame's
+coordinates and its consumers turn points in and out in one place
+(formats/partition.py, `Partition.to_local`).
 """
 from __future__ import annotations
 
@@ -456,7 +462,8 @@ def _family(n: np.ndarray, area: np.ndarray, guess: np.ndarray) -> np.ndarray:
     return guess
 
 
-def model_axes(polygons: Sequence[np.ndarray]) -> tuple[np.ndarray, float]:
+def model_axes(polygons: Sequence[np.ndarray], snap: float = AXIS_ANGLE
+               ) -> tuple[np.ndarray, float]:
     """The model's own axes: ((3, 3) rotation whose rows are the axes in world
     coordinates, the angle in degrees by which they are turned from x, y, z).
 
@@ -467,9 +474,16 @@ def model_axes(polygons: Sequence[np.ndarray]) -> tuple[np.ndarray, float]:
     the third their cross product; each is found by area-weighted votes in
     AXIS_ANGLE-wide bins and refined on the normals of its family. Of the
     24 frames that name these axes the one nearest x, y, z is returned, and
-    a model within AXIS_ANGLE of the world's axes gets the identity exactly.
+    a model within `snap` radians of the world's axes gets the identity
+    exactly.
     """
-    normals = newell_normals(list(polygons)) if len(polygons) else np.zeros((0, 3))
+    # Normals of the polygons about the model's middle: a model far from the
+    # origin loses no digits to its offset
+    middle = (0.5 * (np.min([p.min(axis=0) for p in polygons], axis=0) +
+                     np.max([p.max(axis=0) for p in polygons], axis=0))
+              if len(polygons) else np.zeros(3))
+    normals = (newell_normals([np.asarray(p) - middle for p in polygons]) if len(polygons)
+               else np.zeros((0, 3)))
     area = np.linalg.norm(normals, axis=1)
     keep = area > 0
     n, area = normals[keep] / area[keep, None], area[keep]
@@ -511,9 +525,59 @@ def model_axes(polygons: Sequence[np.ndarray]) -> tuple[np.ndarray, float]:
     if np.linalg.det(frame) < 0:
         frame[int(np.argmin(np.abs(np.diag(frame))))] *= -1
     angle = float(np.degrees(np.arccos(np.clip((np.trace(frame) - 1) / 2, -1.0, 1.0))))
-    if angle <= np.degrees(AXIS_ANGLE):
+    if angle <= np.degrees(snap):
         return np.eye(3), 0.0
     return frame, angle
+
+
+def frame_for(polygons: Sequence[np.ndarray], tolerance: float
+              ) -> tuple[np.ndarray | None, float]:
+    """The frame a model is partitioned in, and its turn from x, y, z (degrees).
+
+    The model's own axes when they are turned from the world's by more than
+    `tolerance` radians (the coplanarity tolerance, a fraction of the
+    model's diagonal: a wall turned by more leaves its world plane by more
+    than the tolerance across the model), else None (the world's axes).
+    The axes are found to FAMILY_ANGLE, well inside the default tolerance.
+    """
+    frame, angle = model_axes(polygons, snap=max(tolerance, FAMILY_ANGLE))
+    return (None, 0.0) if angle == 0.0 else (frame, angle)
+
+
+# Coordinates of a turned model this close (a fraction of its size) are one
+# coordinate in its frame: a thousand times the rounding of a turn, far
+# below the visibility stage's 4e-10
+FRAME_SNAP = 1e-12
+
+
+def in_frame(pf: poly.PolyFile, frame: np.ndarray | None) -> poly.PolyFile:
+    """The model with its vertices and normals in a frame's coordinates
+    (frame @ p; the model itself when frame is None).
+
+    Turning leaves coordinates that were equal a rounding error apart (a
+    wall's foot and the floor); along each axis, coordinates within
+    FRAME_SNAP of the model's size (or 64 ulp of their magnitude) of their
+    neighbours are made one, the middle member of their run, so that the
+    frame's planes hold their polygons exactly again.
+    """
+    if frame is None or not pf.polygons:
+        return pf
+    r = np.asarray(frame, dtype=np.float64)
+    sizes = [len(p.vertices) for p in pf.polygons]
+    v = np.concatenate([np.asarray(p.vertices, dtype=np.float64) for p in pf.polygons]) @ r.T
+    size = float(np.max(v.max(axis=0) - v.min(axis=0)))
+    eps = max(FRAME_SNAP * size, 64 * np.finfo(float).eps * float(np.abs(v).max()))
+    for axis in range(3):
+        x = v[:, axis]
+        order = np.argsort(x, kind="stable")
+        sx = x[order]
+        starts = np.concatenate([[0], np.flatnonzero(np.diff(sx) > eps) + 1])
+        ends = np.concatenate([starts[1:], [len(sx)]])
+        x[order] = np.repeat(sx[(starts + ends - 1) // 2], ends - starts)
+    parts = np.split(v, np.cumsum(sizes)[:-1])
+    turned = [dataclasses.replace(p, vertices=q, normal=np.asarray(p.normal) @ r.T)
+              for p, q in zip(pf.polygons, parts)]
+    return dataclasses.replace(pf, polygons=turned)
 
 
 def default_limits(units: str) -> Limits:
@@ -526,14 +590,18 @@ def partition_model(pf: poly.PolyFile, opaque: np.ndarray,
                     weights: Weights = Weights(),
                     threshold: float = THRESHOLD,
                     limits: Limits = Limits(), provenance: list | None = None,
-                    progress=None) -> tuple[partition.Partition, Tree]:
+                    progress=None, frame: np.ndarray | None = None
+                    ) -> tuple[partition.Partition, Tree]:
     """The model's partition and the subdivision's tree (for its statistics).
 
     opaque : (n,) bool per polygon of pf; progress : as for `subdivide`.
+    frame  : (3, 3) rotation to cut in (rows the axes), None for the world's
     """
-    tree = subdivide([p.vertices for p in pf.polygons], opaque, weights, threshold, limits,
-                     progress)
+    local = in_frame(pf, frame)
+    tree = subdivide([p.vertices for p in local.polygons], opaque, weights, threshold,
+                     limits, progress)
     counts = {"polygons_cut": tree.polygons_cut}
     part = partition.Partition(pf.units, tree.bounds, weights.record(), threshold,
-                               limits.record(), tree.nodes, provenance or [], counts)
+                               limits.record(), tree.nodes, provenance or [], counts,
+                               None if frame is None else np.asarray(frame, dtype=np.float64))
     return part, tree

@@ -90,6 +90,7 @@ from formats import cell, jsonl, partition, path, poly
 from walklib.geom.planeunion import PLANE_AXES, flat_shape, rectangle
 from walklib.geom.rays import RayScene
 from walklib.geom.sets import DisjointSets
+from walklib.visibility import subdivide
 
 OPEN_FRACTION = 0.5                  # a portal piece this much of its face joins its cells
 FLOOR_SLOPE = math.radians(30.0)     # the steepest polygon that is still a floor
@@ -865,7 +866,30 @@ def plan(part: partition.Partition, cf: cell.CellFile, pf: poly.PolyFile, opaque
 
     opaque : (p,) bool per polygon of pf (walklib.visibility.cells.opaque_mask)
     start  : None, a room id, or a point in model units
+
+    A partition with a frame is toured in the frame's coordinates (the
+    model turned into them, its z axis up) and the tour turned back.
     """
+    if part.frame is None:
+        return _plan(part, cf, pf, opaque, walker, start)
+    if start is not None and not isinstance(start, (int, np.integer)):
+        start = part.to_local(start)
+    local = _plan(dataclasses.replace(part, frame=None), cf,
+                  subdivide.in_frame(pf, part.frame), opaque, walker, start)
+    back = part.to_world
+    events = [dataclasses.replace(e, **{k: back(getattr(e, k)) for k in
+                                        ("eye", "look_at", "gaze", "up")
+                                        if getattr(e, k) is not None})
+              if isinstance(e, path.Key) else e for e in local.events]
+    rooms = [dataclasses.replace(r, stop=None if r.stop is None else back(r.stop))
+             for r in local.rooms]
+    return dataclasses.replace(local, events=events, rooms=rooms,
+                               doorways=[back(d) for d in local.doorways])
+
+
+def _plan(part: partition.Partition, cf: cell.CellFile, pf: poly.PolyFile, opaque: np.ndarray,
+          walker: Walker = Walker(), start=None) -> Tour:
+    """The tour in the partition's coordinates (a partition without a frame)."""
     b = Building(part, cf, pf, opaque, walker)
     group, openings, closed = rooms_and_doors(b, cf)
     stands = standing(b)

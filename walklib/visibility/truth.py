@@ -19,7 +19,7 @@ from walklib import cli
 from walklib.geom.polygon import tangent_frames
 from walklib.geom.sequences import halton
 from walklib.geom.view import look_at
-from walklib.visibility import portals, pvs
+from walklib.visibility import portals, pvs, subdivide
 
 # Radians by which a wrong pixel's ray is turned to tell a crack from a region
 SWERVE = 1e-4
@@ -158,8 +158,10 @@ def locate(boxes: np.ndarray, top: np.ndarray, p: np.ndarray) -> int | None:
 def check(cf: cell.CellFile, pf: poly.PolyFile, opaque: np.ndarray, walk: path.Path | None,
           points: int, size: int, msgs: cli.Messages) -> Report:
     """Render the model from every cell's viewpoints (and the path) and score the PVSs."""
+    # In the partition's frame, where the boxes are (the path is turned into it)
     boxes_world = np.array([c.box for c in cf.cells]).reshape(-1, 2, 3)
-    geo = portals.Geometry.build(boxes_world, pf.polygons, opaque)
+    geo = portals.Geometry.build(boxes_world, subdivide.in_frame(pf, cf.frame).polygons,
+                                 opaque)
     # Portals for telling lines of sight from rays through cracks (whole files only)
     vis = pvs.Visibility.build(geo) if cf.shard is None else pvs.Visibility(geo, [], [], [])
     index_of = {int(i): k for k, i in enumerate(geo.ids)}
@@ -187,6 +189,7 @@ def check(cf: cell.CellFile, pf: poly.PolyFile, opaque: np.ndarray, walk: path.P
         top = geo.boxes[:, 1].max(axis=0)
         for t in walk.frames():
             eye, target, up, fov = walk.pose_at(float(t))
+            eye, target, up = (cf.to_local(v) for v in (eye, target, up))
             eye_local = np.asarray(eye) - geo.origin
             k = locate(geo.boxes, top, eye_local)
             if k is None:
