@@ -25,6 +25,8 @@ STAMP := $(VENV)/.installed
 SAMPLE ?= threeroom
 SAMPLES := threeroom office hall
 EXPORT_SAMPLES := eplus espr
+# Building information models the project writes itself (samples/ifc/generate.py)
+IFC_SAMPLES := ifc2x3 ifc4
 MODELS_DIR ?= ../shared/models
 # Extra options for a stage, e.g. make DXF2POLY_FLAGS='--units in' x.poly
 DXF2POLY_FLAGS ?=
@@ -32,6 +34,7 @@ DXF2SC_FLAGS ?=
 DXF2CIRCUIT_FLAGS ?=
 DXF2TEMPLATE_FLAGS ?=
 PLAN2DXF_FLAGS ?=
+IFC2DXF_FLAGS ?=
 PARTITION_FLAGS ?=
 # Per-model partition options, added to PARTITION_FLAGS. The office's walls
 # are hollow with window reveals through them: at the default threshold
@@ -51,6 +54,15 @@ RADIOSITY_FLAGS ?=
 CELLS_FLAGS ?=
 # Processes that share one cells run or one radiosity run's dicing (the output is the same bytes)
 JOBS ?= $(shell nproc 2>/dev/null || echo 1)
+# The DXF front end's parse cache (walklib/dxf/cache.py): dxf2poly parses a
+# drawing once and dxf2sc, dxf2circuit and dxf2template load it (off: none)
+WALK_CACHE ?= $(CURDIR)/build/cache
+export WALK_CACHE
+# Run cells, radiosity and render as shards on Dask (walkdist): a scheduler's
+# address (tcp://host:8786), or local for a local cluster of $(JOBS) workers;
+# empty: one process as before
+DASK_SCHEDULER ?=
+dist = $(if $(DASK_SCHEDULER),$(BIN)/walkdist --jobs $(JOBS) $(if $(filter local,$(DASK_SCHEDULER)),,--scheduler $(DASK_SCHEDULER)) $(1),$(BIN)/$(1))
 REPORT_FLAGS ?=
 RENDER_FLAGS ?=
 MKPATH_FLAGS ?=
@@ -124,8 +136,18 @@ $(1) &: $$(dir $$(firstword $(1)))generate.py samples/dxfkit.py | $$(STAMP)
 endef
 $(foreach s,$(SAMPLES),$(eval $(call sample_files,$(foreach e,dxf path lum scmap,samples/$(s)/$(s).$(e)))))
 $(foreach s,$(EXPORT_SAMPLES),$(eval $(call sample_files,samples/$(s)/$(s).dxf)))
+# The IFC samples: one run writes both schemas' models
+$(eval $(call sample_files,$(foreach s,$(IFC_SAMPLES),samples/ifc/$(s).ifc)))
 # Greg Ward's test room also writes its measuring points (not in `make samples`)
 $(eval $(call sample_files,$(foreach e,dxf path lum scmap points,samples/wardroom/wardroom.$(e))))
+# The hall lit with LM-63 and EULUMDAT fixtures, a model of its own (not in
+# `make samples`; make samples/hall/hall-photometric.walk): its DXF, path,
+# surface map, schedule and the photometric files that names (luminaires/)
+HALL_PHOTOMETRIC := $(foreach e,dxf path lum scmap,samples/hall/hall-photometric.$(e))
+$(HALL_PHOTOMETRIC) &: samples/hall/photometric.py samples/hall/generate.py samples/photometry.py samples/dxfkit.py | $(STAMP)
+	$(BIN)/python $< $(dir $@)
+samples/hall/hall-photometric.repaired.path: samples/hall/hall-photometric.path
+	cp $< $@
 
 # ---------------------------------------------------------------- the chain
 
@@ -159,12 +181,28 @@ build/models/%.3d.dxf: $$(firstword $$(wildcard $(MODELS_DIR)/$$(notdir $$*)/*.d
 	$(call plan2dxf_run,$<,build/models/$*)
 .PRECIOUS: %.3d.dxf build/models/%.3d.dxf
 
+## MODEL.dxf: the 3D DXF of the building information model MODEL.ifc, with its fixture types as MODEL.lum (ifc2dxf); then MODEL.walk, ...
+# An IFC model becomes the DXF the chain reads, and its fixture types and
+# circuits the schedule beside it; a MODEL.lum that ifc2dxf did not write
+# (a hand-made schedule) is kept as it is.
+%.dxf %.lum &: %.ifc | $(STAMP)
+	@if [ -f $*.lum ] && ! head -n 1 $*.lum | grep -q '"program":"ifc2dxf"'; then \
+	  echo "make: $*.lum was not written by ifc2dxf: kept" >&2; \
+	  $(BIN)/ifc2dxf $(IFC2DXF_FLAGS) $< -o $*.dxf && touch $*.lum; \
+	else \
+	  echo "$(BIN)/ifc2dxf $(IFC2DXF_FLAGS) $< --schedule $*.lum -o $*.dxf"; \
+	  $(BIN)/ifc2dxf $(IFC2DXF_FLAGS) $< --schedule $*.lum -o $*.dxf; \
+	fi
+.PRECIOUS: %.dxf %.lum
+
 ## MODEL.repaired.poly: MODEL.poly through openings, dedupe and retess (MODEL.open.poly, MODEL.dedupe.poly on the way)
 # Repair filters (.poly -> .poly), in the order the pages recommend:
 # cut openings out of their walls, resolve overlaps, then make the planar
 # subdivision conforming. MODEL.repaired.poly is MODEL.poly repaired.
+# (A model made from MODEL.ifc has its openings cut by the IFC geometry
+# kernel already: openings finds none in it, --no-defaults --no-insets.)
 %.open.poly: %.poly | $(STAMP)
-	$(BIN)/openings $(OPENINGS_FLAGS) $< -o $@
+	$(BIN)/openings $(if $(wildcard $*.ifc),--no-defaults --no-insets) $(OPENINGS_FLAGS) $< -o $@
 %.dedupe.poly: %.open.poly | $(STAMP)
 	$(BIN)/dedupe $(DEDUPE_FLAGS) $< -o $@
 %.repaired.poly: %.dedupe.poly | $(STAMP)
@@ -199,9 +237,9 @@ mkpath_run = $(BIN)/mkpath $(MKPATH_FLAGS) $(1).partition $(1).cell $(1).poly $(
 ## MODEL.cell, MODEL.s.cell: portals and conservative (sampled) potentially visible sets (cells)
 # Potentially visible sets: conservative (MODEL.cell) and sampled (MODEL.s.cell).
 %.cell: %.partition %.poly %.sc | $(STAMP)
-	$(BIN)/cells --sc $*.sc --jobs $(JOBS) $(CELLS_FLAGS) $*.partition $*.poly -o $@
+	$(call dist,cells) --sc $*.sc --jobs $(JOBS) $(CELLS_FLAGS) $*.partition $*.poly -o $@
 %.s.cell: %.partition %.poly %.sc | $(STAMP)
-	$(BIN)/cells --method sampling --sc $*.sc --jobs $(JOBS) $(CELLS_FLAGS) $*.partition $*.poly -o $@
+	$(call dist,cells) --method sampling --sc $*.sc --jobs $(JOBS) $(CELLS_FLAGS) $*.partition $*.poly -o $@
 
 ## MODEL.pvscheck.txt: MODEL.cell against the truth: false-invisible pixels (pvscheck)
 # A PVS measured against the truth: false-invisible pixels and overestimate.
@@ -210,7 +248,7 @@ mkpath_run = $(BIN)/mkpath $(MKPATH_FLAGS) $(1).partition $(1).cell $(1).poly $(
 
 ## MODEL.1.patch: radiosity patches, one solution per circuit (radiosity)
 %.1.patch: %.poly %.sc %.circuit | $(STAMP)
-	$(BIN)/radiosity --jobs $(JOBS) $(RADIOSITY_FLAGS) $*.poly $*.sc $*.circuit -o $@
+	$(call dist,radiosity) --jobs $(JOBS) $(RADIOSITY_FLAGS) $*.poly $*.sc $*.circuit -o $@
 
 ## MODEL.0.patch: the polygons coloured by their patches (coarsen)
 %.0.patch: %.1.patch %.poly | $(STAMP)
@@ -234,11 +272,12 @@ mkpath_run = $(BIN)/mkpath $(MKPATH_FLAGS) $(1).partition $(1).cell $(1).poly $(
 %.flat.display: %.poly %.sc %.partition %.cell %.template | $(STAMP)
 	$(BIN)/mkdisplay --flat $^ -o $@
 
-## MODEL.frames/.done: frames along MODEL.path, the map view and the frame log (render)
+## MODEL.frames/.done: frames along MODEL.path, the map view and the frame log (render; the sky of MODEL.circuit's daylight beyond the model)
 # Frames along the model's viewer path (MODEL.path), the map view and the frame log.
 %.frames/.done: %.display %.path | $(STAMP)
 	@mkdir -p $*.frames
-	$(BIN)/render $(RENDER_FLAGS) $*.display $*.path -o '$*.frames/frame.%04d.png' \
+	$(call dist,render) $(RENDER_FLAGS) $(if $(wildcard $*.circuit),--sky $*.circuit) \
+	  $*.display $*.path -o '$*.frames/frame.%04d.png' \
 	  --log $*.frames/frames.log --map $*.frames/map.png
 	@touch $@
 
@@ -283,24 +322,36 @@ samples: $(foreach s,$(SAMPLES),$(call CHAIN,samples/$(s)/$(s)) samples/$(s)/$(s
 ## test: run the test suite (PYTEST_FLAGS passes options to pytest)
 .PHONY: test
 test: $(STAMP) $(WEB_STAMP) $(CHROMIUM)
-	$(BIN)/python -m pytest -n 2 --dist loadgroup -q $(PYTEST_FLAGS)
+	WALK_CACHE=off $(BIN)/python -m pytest -n 2 --dist loadgroup -q $(PYTEST_FLAGS)
 
 ## fuzz: every stage's main input mutated FUZZ_EXAMPLES times (default 60), under resource limits
 .PHONY: fuzz
 fuzz: $(STAMP)
-	FUZZ_EXAMPLES=$${FUZZ_EXAMPLES:-60} $(BIN)/python -m pytest -n 2 -q tests/test_fuzz_stages.py tests/test_format_fuzz.py $(PYTEST_FLAGS)
+	WALK_CACHE=off FUZZ_EXAMPLES=$${FUZZ_EXAMPLES:-60} $(BIN)/python -m pytest -n 2 -q tests/test_fuzz_stages.py tests/test_format_fuzz.py $(PYTEST_FLAGS)
 
 ## test-stability: run only the numerical hard cases
 .PHONY: test-stability
 test-stability: $(STAMP)
 	$(BIN)/python -m pytest -q -m stability $(PYTEST_FLAGS)
 
-## bench-import: import throughput (faces/s, peak memory) for the samples and a 200,000-face model
+## bench-import: import throughput (faces/s, peak memory, a second run from the parse cache, ezdxf's share) for the samples and a 200,000-face model
 .PHONY: bench-import
 bench-import: $(STAMP) $(foreach s,$(SAMPLES),samples/$(s)/$(s).dxf) build/synthetic/synthetic.dxf
 	$(BIN)/python tests/benchmarks/bench_import.py --out build/bench \
 	  $(foreach s,$(SAMPLES),samples/$(s)/$(s).dxf) build/synthetic/synthetic.dxf \
 	  $(wildcard $(MODELS_DIR)/*/*.dxf)
+
+## bench-scale: each stage's time and peak memory on generated buildings of SCALE_SIZES polygons, fitted exponents (build/bench/scale/)
+# 10^6 polygons takes hours: make bench-scale SCALE_SIZES=10000,100000,1000000.
+# The buildings: samples/synthetic's grid and the office made larger.
+SCALE_SIZES ?= 10000,100000
+SCALE_BUILDINGS ?= synthetic,office
+# CPU seconds a stage may take before that size's chain stops (0: no limit)
+SCALE_TIMEOUT ?= 0
+.PHONY: bench-scale
+bench-scale: $(STAMP)
+	$(BIN)/python tests/benchmarks/bench_scale.py --out build/bench/scale --sizes $(SCALE_SIZES) \
+	  --buildings $(SCALE_BUILDINGS) --timeout $(SCALE_TIMEOUT)
 
 build/synthetic/synthetic.dxf: samples/synthetic/generate.py samples/dxfkit.py | $(STAMP)
 	@mkdir -p $(dir $@)
@@ -358,6 +409,13 @@ ward-reference: $(STAMP) $(WARD).poly $(WARD).sc $(WARD).circuit $(WARD).points
 bench-ward: $(STAMP) $(WARD).poly $(WARD).sc $(WARD).circuit $(WARD).points samples/wardroom/reference.jsonl
 	$(BIN)/python tests/benchmarks/bench_ward.py --model $(WARD) --out build/bench
 
+## bench-walks: every sample and shared model walked from its DXF alone: the lighting chosen and why, exit, time, near-black and saturated pixels, a frame of each
+.PHONY: bench-walks
+bench-walks: $(STAMP) $(foreach s,$(SAMPLES),$(foreach e,dxf path lum scmap,samples/$(s)/$(s).$(e))) $(foreach s,$(EXPORT_SAMPLES),samples/$(s)/$(s).dxf) $(foreach s,$(IFC_SAMPLES),samples/ifc/$(s).ifc)
+	$(BIN)/python tests/benchmarks/bench_walks.py --out build/bench --jobs $(JOBS) \
+	  $(foreach s,$(SAMPLES) $(EXPORT_SAMPLES),samples/$(s)/$(s).dxf) \
+	  $(foreach s,$(IFC_SAMPLES),samples/ifc/$(s).ifc) $(wildcard $(MODELS_DIR)/*/*.dxf)
+
 ## bench-display: compact against full colour encoding (error, bytes) and the cost of per-cell references
 .PHONY: bench-display
 bench-display: $(STAMP) $(foreach s,$(SAMPLES),samples/$(s)/$(s).display)
@@ -392,11 +450,16 @@ models: $(STAMP)
 	  if $(BIN)/dxf2poly $$f -o $$out; then $(BIN)/walkinfo $$out | head -n 12; else echo "(exit $$?)"; fi; \
 	done
 
-## git-diff-setup: make git diff, log -p and show print model files by meaning in the repository REPO (walkdiff --textconv)
-# Each version of a chain file is printed by `walkdiff --textconv` and git
-# diffs the two texts (the binary display file included). REPO's
-# .gitattributes gains one `PATTERN diff=walkthrough` line per pattern it
-# lacks; WALKDIFF is the command git runs.
+## git-diff-setup: make git diff (git log -p, git show with --ext-diff) print walkdiff's findings on model files in REPO
+# diff.walkthrough.command makes git diff run `walkdiff --git-external` on
+# each chain file changed, which prints a `diff --git` header and what
+# changed by meaning (the binary display file included); git log -p and
+# git show run it with --ext-diff. diff.walkthrough.textconv serves the
+# tools that use textconv alone (git log -p and git show without
+# --ext-diff, git blame, git diff --no-ext-diff): they diff two
+# `walkdiff --textconv` texts. REPO's .gitattributes gains one
+# `PATTERN diff=walkthrough` line per pattern it lacks; WALKDIFF is the
+# command git runs.
 REPO ?=
 WALKDIFF ?= $(abspath $(BIN))/walkdiff
 GIT_DIFF_PATTERNS := *.poly *.sc *.circuit *.template *.partition *.cell *.0.patch *.1.patch \
@@ -404,6 +467,7 @@ GIT_DIFF_PATTERNS := *.poly *.sc *.circuit *.template *.partition *.cell *.0.pat
 .PHONY: git-diff-setup
 git-diff-setup: | $(STAMP)
 	@test -n '$(REPO)' || { echo "make: name the repository: make git-diff-setup REPO=path" >&2; exit 1; }
+	git -C '$(REPO)' config diff.walkthrough.command '$(WALKDIFF) --git-external'
 	git -C '$(REPO)' config diff.walkthrough.textconv '$(WALKDIFF) --textconv'
 	git -C '$(REPO)' config diff.walkthrough.cachetextconv true
 	@set -f; top=$$(git -C '$(REPO)' rev-parse --show-toplevel); \
@@ -411,10 +475,10 @@ git-diff-setup: | $(STAMP)
 	  grep -qxF "$$p diff=walkthrough" "$$top/.gitattributes" 2>/dev/null || \
 	    echo "$$p diff=walkthrough" >> "$$top/.gitattributes"; \
 	done; \
-	echo "make: $$top: git diff prints $(GIT_DIFF_PATTERNS) through walkdiff --textconv"
+	echo "make: $$top: git diff (git log -p and git show with --ext-diff) prints $(GIT_DIFF_PATTERNS) through walkdiff"
 
 ## clean: remove everything the samples and benchmarks built (keeps .venv)
-GENERATED := walk dxf path lum scmap points poly sc circuit template partition cell patch display glb jsonl txt mp4
+GENERATED := walk ifc ies dxf path lum scmap points poly sc circuit template partition cell patch display glb jsonl txt mp4
 .PHONY: clean
 clean:
 	rm -rf build samples/*/*.frames samples/*/*.report

@@ -4,7 +4,8 @@
 SYNOPSIS
     render MODEL.display WALK.path [-o DIR|PATTERN] [--format png|exr]
            [--size WxH] [--fps N] [--frames A:B] [--exposure auto|EV]
-           [--backfaces on|off] [--map FILE] [--log FILE] [--no-pvs]
+           [--backfaces on|off] [--sky MODEL.circuit] [--map FILE] [--log FILE]
+           [--no-pvs]
 
 DESCRIPTION
     render plays WALK.path through MODEL.display, as the paper's viewer
@@ -22,7 +23,15 @@ DESCRIPTION
        vertex's per-circuit colours, recomputed only when the levels change;
     4. the triangles go through a z-buffer rasteriser with Gouraud-
        interpolated vertex colours (walklib/display/raster.py: near-plane clipping,
-       the top-left fill rule, optional back-face culling).
+       the top-left fill rule, optional back-face culling);
+    5. where a view meets no polygon it looks out of the model: with
+       --sky MODEL.circuit (the .circuit the display was lit from) it sees
+       the sky and the ground of the model's daylight circuits (SKY, SUN)
+       at their levels, the sky's luminance L in each direction drawn as
+       the exitance pi L (walklib/display/outside.py; the sun's disc is not
+       drawn); otherwise, and for a model without daylight, black. The
+       exposure meter reads the model's surfaces only, as an interior
+       photograph is exposed: a sky brighter than the room is drawn white.
 
     Adaptive refinement (walklib/display/refine.py): while the viewer moves, the
     coarse polygons are drawn. When it stands still the radiosity patches
@@ -124,11 +133,13 @@ import tempfile
 import numpy as np
 import OpenImageIO as oiio
 
+from formats import circuit as circuit_format
 from formats import display as display_format
 from formats import jsonl
 from formats import path as path_format
 from walklib import cli
 from walklib.display import refine
+from walklib.display.outside import Outside
 from walklib.display.viewer import (Frame, Settings, Viewer, check_memory, darkness,
                                     map_view, render_walk, to_srgb8)
 
@@ -179,6 +190,9 @@ OPTIONS = [
                  "the scene, frame by frame, and smoothed along the path."),
     cli.Opt("--backfaces", default="off", choices=("on", "off"), metavar="on|off",
             help="Draw back faces (on) or cull them (off)."),
+    cli.Opt("--sky", metavar="MODEL.circuit",
+            help="Draw the daylight circuits' sky and ground where a view meets no polygon "
+                 "(the model's .circuit; without it, or without daylight, that is black)."),
     cli.Opt("--map", metavar="FILE", help="Write the map view (plan from above) to FILE."),
     cli.Opt("--log", metavar="FILE", help="Write the per-frame log (JSON Lines) to FILE."),
     cli.Opt("--no-pvs", action="store_true", dest="no_pvs",
@@ -268,7 +282,19 @@ def _work(args, msgs: cli.Messages) -> None:
     pattern = output_pattern(args.output, walk.name, args.format)
     for warning in darkness(df, args.display):
         msgs.warn(warning)
-    viewer = Viewer(df, settings)
+    outside = None
+    if args.sky:
+        cf = cli.read_format(circuit_format, cli.read_input(args.sky))
+        if cf.units != df.units:
+            raise cli.StageError(f"{args.sky}: units {cf.units!r} differ from the display's "
+                                 f"{df.units!r} ({args.display})")
+        outside = Outside.of(cf, df)
+        if outside is None:
+            msgs.info(f"outside: black ({args.sky} has no daylight circuit of the display's)")
+        else:
+            names = sorted({df.circuits[i]["name"] for i, _ in outside.terms})
+            msgs.info("outside: the sky and ground of circuits " + ", ".join(names))
+    viewer = Viewer(df, settings, outside)
     log, first = [], None
     with cli.StagedFiles(".render-") as staged:   # the frames appear all at once, or none
         for frame in render_walk(df, walk, settings, args.fps, args.frames, msgs, viewer):

@@ -9,7 +9,8 @@ scratch. Reported per model: which lighting was chosen and why
 time and peak memory of the whole make, frames, and the shares of
 near-black and saturated pixels in them (walklib.measure.walks). Prints the
 table, writes it as Markdown (walks.md) and one frame of each model side by
-side (walks.png) to --out. A 2D plan, which dxf2poly refuses naming
+side (walks.png) to --out. A building information model (MODEL.ifc) is
+walked from the IFC (make runs ifc2dxf). A 2D plan, which dxf2poly refuses naming
 plan2dxf, is walked as the 3D model plan2dxf makes of it (NAME.3d.walk).
 
     python tests/benchmarks/bench_walks.py --out build/bench \\
@@ -33,12 +34,14 @@ PLAN_HINT = "plan2dxf"      # dxf2poly's refusal of a 2D plan names the stage th
 
 
 def prepare(dxf: str, folder: str) -> str:
-    """Copy a model's inputs into folder (emptied first); the stem to make there."""
-    name = os.path.splitext(os.path.basename(dxf))[0]
+    """Copy a model's inputs into folder (emptied first); the stem to make there.
+    A building information model (.ifc) is copied as it is: make turns it into
+    the DXF (ifc2dxf)."""
+    name, ext = os.path.splitext(os.path.basename(dxf))
     shutil.rmtree(folder, ignore_errors=True)
     os.makedirs(folder)
     stem = os.path.join(folder, name)
-    shutil.copyfile(os.path.realpath(dxf), stem + ".dxf")
+    shutil.copyfile(os.path.realpath(dxf), stem + (ext if ext == ".ifc" else ".dxf"))
     if os.path.realpath(os.path.dirname(dxf)).startswith(os.path.realpath("samples")):
         for ext in SAMPLE_INPUTS:
             own = os.path.splitext(dxf)[0] + "." + ext
@@ -63,7 +66,9 @@ def walk_one(dxf: str, out: str, jobs: int) -> walks.Walk:
         name = os.path.basename(os.path.dirname(dxf))
     stem = prepare(dxf, os.path.join(out, "walks", name))
     if name != os.path.basename(stem):
-        os.rename(stem + ".dxf", os.path.join(os.path.dirname(stem), name + ".dxf"))
+        for ext in (".dxf", ".ifc"):
+            if os.path.exists(stem + ext):
+                os.rename(stem + ext, os.path.join(os.path.dirname(stem), name + ext))
         stem = os.path.join(os.path.dirname(stem), name)
     result, text = make(stem + ".walk", jobs, stem + ".log")
     if result.status != 0 and PLAN_HINT in text:
@@ -80,7 +85,7 @@ def walk_one(dxf: str, out: str, jobs: int) -> walks.Walk:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("models", nargs="+", metavar="MODEL.dxf")
+    ap.add_argument("models", nargs="+", metavar="MODEL.dxf|MODEL.ifc")
     ap.add_argument("--out", default="build/bench")
     ap.add_argument("--jobs", type=int, default=2)
     args = ap.parse_args()

@@ -26,6 +26,7 @@ from formats import display as display_format
 from formats import path as path_format
 from walklib import cli
 from walklib.display import camera, raster, refine
+from walklib.display.outside import Outside, view_directions
 from walklib.lighting.emitters import LUMINANCE_RGB
 
 
@@ -90,8 +91,9 @@ def darkness(df: display_format.DisplayFile, source: str) -> list[str]:
 class Viewer:
     """The display file made ready to draw, with what it keeps between frames."""
 
-    def __init__(self, df: display_format.DisplayFile, settings: Settings):
-        self.df, self.settings = df, settings
+    def __init__(self, df: display_format.DisplayFile, settings: Settings,
+                 outside: Outside | None = None):
+        self.df, self.settings, self.outside = df, settings, outside
         self.hierarchy = refine.Hierarchy.of(df)
         self.quads = refine.quads_of(df, self.hierarchy)
         self.white = white_level(df)
@@ -150,9 +152,21 @@ class Viewer:
 
     def draw(self, kind: str, levels: tuple, cam: camera.Camera, polygons: np.ndarray,
              jitter=(0.0, 0.0)) -> tuple[np.ndarray, int, int]:
-        """(image, faces submitted, triangles submitted) of one level."""
+        """(image, faces submitted, triangles submitted) of one level; where no
+        polygon is met, what lies outside (`outside.Outside`, else black)."""
         buffers, faces, tris = self.rasterise(kind, levels, cam, polygons, jitter)
-        return buffers.colour, faces, tris
+        return self.with_outside(buffers, cam, levels, jitter), faces, tris
+
+    def with_outside(self, buffers: raster.Buffers, cam: camera.Camera, levels: tuple,
+                     jitter=(0.0, 0.0)) -> np.ndarray:
+        """The buffers' colour image with what lies outside drawn where no polygon is."""
+        image = buffers.colour
+        if self.outside is not None:
+            miss = np.argwhere(buffers.ids < 0)
+            if len(miss):
+                image[miss[:, 0], miss[:, 1]] = self.outside.colours(
+                    view_directions(cam, miss, jitter), levels)
+        return image
 
     def frame(self, state: refine.FrameState, cam: camera.Camera, cell: int | None) -> tuple:
         """(image (h, w, 3) float32, polygons, triangles, samples) for one frame state."""
@@ -206,7 +220,8 @@ def camera_at(df: display_format.DisplayFile, walk: path_format.Path, t: float,
     cell = df.locate(eye)
     if cell is not None and cell >= 0:
         # Near a wall, the near plane must not cut through it
-        near = camera.near_within(near, eye, df.cell_boxes[cell], fov, width, height)
+        near = camera.near_within(near, df.to_local(eye), df.cell_boxes[cell], fov, width,
+                                  height)
     return camera.Camera.from_pose(eye, target, up, fov, width, height, near, far)
 
 
@@ -218,13 +233,15 @@ def frame_range(count: int, wanted: tuple | None) -> range:
 
 def render_walk(df: display_format.DisplayFile, walk: path_format.Path, settings: Settings,
                 fps: float | None = None, frames: tuple | None = None,
-                msgs: cli.Messages | None = None, viewer: Viewer | None = None):
+                msgs: cli.Messages | None = None, viewer: Viewer | None = None,
+                outside: Outside | None = None):
     """Yield a Frame for each frame of the range, in order.
 
     Each frame's exposure is settings.exposure, or where that is None the
-    AutoExposure of the path at that frame.
+    AutoExposure of the path at that frame. outside: what views that meet
+    no polygon see (a new viewer's; None: black).
     """
-    viewer = viewer or Viewer(df, settings)
+    viewer = viewer or Viewer(df, settings, outside)
     times = walk.frames(fps)
     states = refine.schedule(walk, times, df.circuits, settings.blend_frames)
     chosen = frame_range(len(times), frames)
@@ -328,7 +345,9 @@ class AutoExposure:
     """A camera-like exposure along a path: metered on each frame, smoothed in time.
 
     The meter reads a small coarse-level image of each frame (METER_WIDTH
-    pixels across, the frame's pose, cell and circuit levels):
+    pixels across, the frame's pose, cell and circuit levels; the model's
+    surfaces only, not the sky beyond them, which is exposed as an interior
+    photograph exposes a window):
     `metered_exposure` turns it into a reading m_f, stops over the white
     level. An exponential moving average over the path's frames in order,
     time constant ADAPT_S, smooths it, so that the exposure adapts in
@@ -407,7 +426,7 @@ def map_view(viewer: Viewer, frame: Frame, track: np.ndarray | None = None) -> n
         if box[0, 2] <= eye[2] <= box[1, 2]:
             (x0, y0, _), (x1, y1, _) = box
             corners = [[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]]
-            ring = np.c_[np.array(corners, float), np.full(5, eye[2])]
+            ring = df.to_world(np.c_[np.array(corners, float), np.full(5, eye[2])])
             rgb = (1.0, 1.0, 0.0) if c == frame.cell else (0.45, 0.45, 0.45)
             raster.draw_polyline(image, cam.project(ring)[:, :2], np.array(rgb) * white)
     if track is not None and len(track) > 1:

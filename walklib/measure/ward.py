@@ -314,8 +314,8 @@ def bench(stem: str, out: str, presets: list[str], radiance_settings: list[str],
                      r.get("estimate_rms", "-"), r.get("estimate_p95", "-"),
                      r.get("cpu", "-"), r.get("mb", "-")])
     text += table(head, body)
-    fig = Figure(figsize=(7, 4.5))
-    ax = fig.subplots()
+    fig = Figure(figsize=(11, 4.5))
+    ax, trust = fig.subplots(1, 2, gridspec_kw={"width_ratios": [3, 2]})
     for name, marker in (("radiosity (ours)", "o-"),
                          ("Radiance 6 rtrace -I, irradiance cache", "s-"),
                          ("Radiance 6 rtrace -I, Monte Carlo", "D-"),
@@ -332,5 +332,23 @@ def bench(stem: str, out: str, presets: list[str], radiance_settings: list[str],
     ax.set_xlabel("CPU time (s), whole room")
     ax.set_ylabel("relative error at the points")
     ax.legend(fontsize=7)
+    # Can the estimate be trusted? Ours: the run's own estimate against what it made
+    estimated = [r for r in rows if r["renderer"] == "radiosity (ours)"
+                 and math.isfinite(r.get("estimate_rms", math.nan))]
+    for r in estimated:
+        for measured, marker, label in ((r["patch_rms"], "o", "patch values"),
+                                        (r["rms"], "s", "display values")):
+            trust.loglog(measured, r["estimate_rms"], marker, color="C0" if marker == "o"
+                         else "C1", label=label if r is estimated[0] else None)
+        trust.annotate(r["setting"], (r["patch_rms"], r["estimate_rms"]), fontsize=7,
+                       xytext=(4, 2), textcoords="offset points")
+    if estimated:
+        lo = min(min(r["patch_rms"], r["rms"], r["estimate_rms"]) for r in estimated) / 2
+        hi = max(max(r["patch_rms"], r["rms"], r["estimate_rms"]) for r in estimated) * 2
+        trust.loglog([lo, hi], [lo, hi], color="grey", lw=0.8, ls="--", label="estimate = error")
+        trust.legend(fontsize=7)
+    trust.set_xlabel("measured RMS error at the points (against the reference)")
+    trust.set_ylabel("the run's own estimated RMS error")
+    trust.set_title("radiosity's error estimate against its error", fontsize=9)
     save(out, "ward", text + "\n![ward](ward.png)\n", fig)
     return text
