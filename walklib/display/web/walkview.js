@@ -317,10 +317,18 @@ async function loadModel() {
 }
 
 function locate(model, p) {
-  // The cell holding p (ties on a plane go above), null outside the bounds
-  const [lo, hi] = model.ex.bounds;
+  // The cell holding world point p (ties on a plane go above), null outside the bounds.
+  // A partition cut in the model's own axes has a frame (rows: its axes in world
+  // coordinates): the point is turned into it, and the bounds are the cells' there.
+  const { tree, offsets, frame } = model.ex.partition;
+  let [lo, hi] = model.ex.bounds;
+  if (frame) {
+    p = frame.map((row) => row[0] * p[0] + row[1] * p[1] + row[2] * p[2]);
+    const boxes = model.ex.cells.map((c) => c.box);
+    lo = [0, 1, 2].map((i) => Math.min(...boxes.map((b) => b[0][i])));
+    hi = [0, 1, 2].map((i) => Math.max(...boxes.map((b) => b[1][i])));
+  }
   for (let i = 0; i < 3; i++) if (p[i] < lo[i] || p[i] > hi[i]) return null;
-  const { tree, offsets } = model.ex.partition;
   let node = 0;
   while (tree[node][0] >= 0) {
     const [axis, below, above] = tree[node];
@@ -340,6 +348,11 @@ function nearestFirst(model, drawn, cell, eye) {
   if (cell !== null) {
     const [a, b] = model.ex.cells[cell].box;
     centre = [0, 1, 2].map((i) => (a[i] + b[i]) / 2);
+    const frame = model.ex.partition.frame;   // the box is in the partition's frame
+    if (frame) {
+      const local = centre;
+      centre = [0, 1, 2].map((i) => frame.reduce((sum, row, r) => sum + local[r] * row[i], 0));
+    }
   }
   const boxes = model.boxes, distance = new Float64Array(polygons.length);
   polygons.forEach((p, j) => {
