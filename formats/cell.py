@@ -67,7 +67,7 @@ class Cell:
 
 
 @dataclass
-class CellFile:
+class CellFile(jsonl.Framed):
     units: str
     method: str
     parameters: dict                   # {"samples", "seed", ...}
@@ -90,16 +90,6 @@ class CellFile:
             extra["frame"] = np.asarray(self.frame, dtype=np.float64)
         return jsonl.make_header(FORMAT, VERSION if self.frame is not None else "1.0",
                                  self.units, self.provenance, **extra)
-
-    def to_local(self, points) -> np.ndarray:
-        """World points or directions (..., 3) in the frame's coordinates."""
-        p = np.asarray(points, dtype=np.float64)
-        return p if self.frame is None else p @ np.asarray(self.frame).T
-
-    def to_world(self, points) -> np.ndarray:
-        """Points or directions (..., 3) in the frame's coordinates, in world coordinates."""
-        p = np.asarray(points, dtype=np.float64)
-        return p if self.frame is None else p @ np.asarray(self.frame)
 
 
 def dumps(cf: CellFile) -> bytes:
@@ -129,13 +119,7 @@ def read(source, name: str | None = None) -> CellFile:
         raise jsonl.FormatError(path, None, None,
                                 f"{len(cells)} cells, expected {last - first + 1} "
                                 f"(cells {first}..{last})")
-    frame = None
-    if "frame" in header:
-        frame = np.asarray(header["frame"], dtype=np.float64)
-        if frame.shape != (3, 3) or not np.all(np.isfinite(frame)) or (
-                np.abs(frame @ frame.T - np.eye(3)).max() > 1e-9 or np.linalg.det(frame) < 0):
-            raise jsonl.FormatError(path, 1, "frame", "is not a rotation (its rows must be "
-                                    "unit, perpendicular and right-handed)")
+    frame = jsonl.read_frame(header, path)
     return CellFile(header["units"], header["method"], header["parameters"], n_cells,
                     n_polygons, cells, header["provenance"], shard, header.get("counts"), frame)
 

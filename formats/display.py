@@ -50,7 +50,7 @@ COLOUR_ARRAYS = {"full": ("colors",), "compact": ("chroma", "intensity")}
 
 
 @dataclass
-class DisplayFile:
+class DisplayFile(jsonl.Framed):
     """A display file in memory.
 
     vertices      : (v, 3) float32, model units
@@ -247,7 +247,7 @@ def read(source, name: str | None = None) -> DisplayFile:
                      np.asarray(header["bounds"], dtype=np.float64),
                      provenance=header["provenance"], scale=header.get("scale"),
                      viewpoints=header.get("viewpoints", []), presets=header.get("presets", []),
-                     frame=_frame(header, path), **arrays)
+                     frame=jsonl.read_frame(header, path), **arrays)
     if df.encoding == "compact" and df.scale is None:
         raise jsonl.FormatError(path, 1, "scale", "the compact encoding needs a scale")
     if df.counts() != header["counts"]:
@@ -256,18 +256,6 @@ def read(source, name: str | None = None) -> DisplayFile:
     _check(df, path)
     _check_blob(header, blob, path)
     return df
-
-
-def _frame(header: dict, path: str) -> np.ndarray | None:
-    """The header's frame checked to be a rotation (None where there is none)."""
-    if "frame" not in header:
-        return None
-    frame = np.asarray(header["frame"], dtype=np.float64)
-    if frame.shape != (3, 3) or not np.all(np.isfinite(frame)) or (
-            np.abs(frame @ frame.T - np.eye(3)).max() > 1e-9 or np.linalg.det(frame) < 0):
-        raise jsonl.FormatError(path, 1, "frame", "is not a rotation (its rows must be unit, "
-                                "perpendicular and right-handed)")
-    return frame
 
 
 def _check_blob(header: dict, blob: memoryview, path: str) -> None:

@@ -311,6 +311,41 @@ def peek_format(data: bytes) -> str | None:
     return h.get("format") if isinstance(h, dict) else None
 
 
+# A frame's rows are unit and perpendicular to within this
+FRAME_TOLERANCE = 1e-9
+
+
+class Framed:
+    """Coordinates in a frame: a file whose boxes and points are in the axes of
+    `frame` ((3, 3) rotation, rows the frame's axes in world coordinates; None:
+    the world's own), as the partition, cell and display files may be."""
+
+    frame: np.ndarray | None
+
+    def to_local(self, points) -> np.ndarray:
+        """World points or directions (..., 3) in the frame's coordinates."""
+        p = np.asarray(points, dtype=np.float64)
+        return p if self.frame is None else p @ np.asarray(self.frame).T
+
+    def to_world(self, points) -> np.ndarray:
+        """Points or directions (..., 3) in the frame's coordinates, in world coordinates."""
+        p = np.asarray(points, dtype=np.float64)
+        return p if self.frame is None else p @ np.asarray(self.frame)
+
+
+def read_frame(header: dict, path: str) -> np.ndarray | None:
+    """The header's frame checked to be a rotation (None where there is none)."""
+    if "frame" not in header:
+        return None
+    frame = np.asarray(header["frame"], dtype=np.float64)
+    if frame.shape != (3, 3) or not np.all(np.isfinite(frame)):
+        raise FormatError(path, 1, "frame", "is not three rows of three numbers")
+    if np.abs(frame @ frame.T - np.eye(3)).max() > FRAME_TOLERANCE or np.linalg.det(frame) < 0.0:
+        raise FormatError(path, 1, "frame", "is not a rotation (its rows must be unit, "
+                          "perpendicular and right-handed)")
+    return frame
+
+
 def bounds_of(points: np.ndarray) -> list[list[float]] | None:
     """[[xmin, ymin, zmin], [xmax, ymax, zmax]] of (n, 3) points, None if empty."""
     if len(points) == 0:

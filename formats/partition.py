@@ -25,8 +25,7 @@ from formats import jsonl
 FORMAT = "walkthrough.partition"
 VERSION = "1.1"    # 1.1: the optional frame; a file without one is written as 1.0
 MAJOR = 1
-# A frame's rows are unit and perpendicular to within this
-FRAME_TOLERANCE = 1e-9
+FRAME_TOLERANCE = jsonl.FRAME_TOLERANCE    # a frame's rows are unit and perpendicular to this
 AXES = ("x", "y", "z")
 
 
@@ -85,7 +84,7 @@ class Node:
 
 
 @dataclass
-class Partition:
+class Partition(jsonl.Framed):
     units: str
     bounds: np.ndarray                 # (2, 3) float: the box of the model
     weights: dict                      # {"occlusion", "balance", "split"}
@@ -105,16 +104,6 @@ class Partition:
             extra["frame"] = np.asarray(self.frame, dtype=np.float64)
         return jsonl.make_header(FORMAT, VERSION if self.frame is not None else "1.0",
                                  self.units, self.provenance, **extra)
-
-    def to_local(self, points) -> np.ndarray:
-        """World points or directions (..., 3) in the frame's coordinates."""
-        p = np.asarray(points, dtype=np.float64)
-        return p if self.frame is None else p @ np.asarray(self.frame).T
-
-    def to_world(self, points) -> np.ndarray:
-        """Points or directions (..., 3) in the frame's coordinates, in world coordinates."""
-        p = np.asarray(points, dtype=np.float64)
-        return p if self.frame is None else p @ np.asarray(self.frame)
 
     def world_box(self, box) -> np.ndarray:
         """(2, 3): the world axis-aligned box around a box of the frame."""
@@ -188,18 +177,7 @@ def read(source, name: str | None = None) -> Partition:
                      frame)
 
 
-def read_frame(header: dict, path: str) -> np.ndarray | None:
-    """The header's frame checked to be a rotation (None where there is none)."""
-    if "frame" not in header:
-        return None
-    frame = np.asarray(header["frame"], dtype=np.float64)
-    if frame.shape != (3, 3) or not np.all(np.isfinite(frame)):
-        raise jsonl.FormatError(path, 1, "frame", "is not three rows of three numbers")
-    if (np.abs(frame @ frame.T - np.eye(3)).max() > FRAME_TOLERANCE
-            or np.linalg.det(frame) < 0.0):
-        raise jsonl.FormatError(path, 1, "frame", "is not a rotation (its rows must be unit, "
-                                "perpendicular and right-handed)")
-    return frame
+read_frame = jsonl.read_frame
 
 
 def _check_tree(nodes: list[Node], line_of: list[int], bounds: np.ndarray, path: str) -> None:
