@@ -9,8 +9,8 @@ Floors, lowest first; a subpackage imports only from floors below its own
        geom         plane frames, triangulation, plane union, rays, sequences
     2  dxf          the DXF entity walker, faces, surface materials
        repair       the .poly repair filters' shared steps
-       ifc          IFC models (IfcOpenShell) as the chain's DXF
     3  visibility   subdivision, portals, PVS, the truth checks
+       ifc          IFC models (IfcOpenShell) as the chain's DXF
        lighting     dicing, emitters, daylight, shooting, resampling, patches,
                     Mitsuba
     4  display      display build, refinement, rasteriser, camera, viewer
@@ -28,8 +28,8 @@ __version__ = "0.1.0"
 FLOORS = {
     "formats": 0,
     "walklib.cli": 1, "walklib.geom": 1,
-    "walklib.dxf": 2, "walklib.repair": 2, "walklib.ifc": 2,
-    "walklib.visibility": 3, "walklib.lighting": 3,
+    "walklib.dxf": 2, "walklib.repair": 2,
+    "walklib.visibility": 3, "walklib.lighting": 3, "walklib.ifc": 3,
     "walklib.display": 4,
     "walklib.measure": 5, "walklib.diff": 5, "walklib.dist": 5,
     "stages": 6,

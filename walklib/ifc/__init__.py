@@ -8,5 +8,6 @@ material on the NCS/AIA names dxf2sc knows; it finds the light fixtures,
 their circuits and photometry, the rooms (IfcSpace) and the site. `dxfout`
 writes all of it as a DXF drawing, the same bytes for the same model.
 
-Floor 2: may import formats, walklib.cli, walklib.geom.
+Floor 3: may import formats, walklib.cli, walklib.geom and walklib.dxf (its
+deterministic DXF writing, walklib.dxf.drawing).
 """

@@ -25,15 +25,13 @@ does for the DXF front end's own drawings.
 """
 from __future__ import annotations
 
-import io
 import math
-from contextlib import contextmanager
 
-import ezdxf
 import numpy as np
 from shapely.geometry import Polygon
 
 from formats import jsonl
+from walklib.dxf.drawing import drawing_bytes, new_drawing
 from walklib.ifc.model import Model, layer_part
 
 EYE_HEIGHT_M = 1.6
@@ -43,27 +41,6 @@ IMPERIAL = {"in", "ft"}
 COLOURS = {"A-WALL": 7, "A-GLAZ": 4, "A-DOOR": 30, "A-FLOR": 8, "A-CLNG": 9, "A-ROOF": 1,
            "A-COLS": 7, "A-STRS": 6, "A-FURN": 3, "E-LITE": 2, "E-LITE-EMIT": 2, "A-AREA": 5,
            "M-EQPM": 5, "A-GENM": 7}
-
-
-@contextmanager
-def _fixed_metadata():
-    before = ezdxf.options.write_fixed_meta_data_for_testing
-    ezdxf.options.write_fixed_meta_data_for_testing = True
-    try:
-        yield
-    finally:
-        ezdxf.options.write_fixed_meta_data_for_testing = before
-
-
-def _bytes(doc) -> bytes:
-    doc.classes.add_required_classes(doc.dxfversion)
-    by_name = sorted(doc.classes.classes.items())
-    doc.classes.classes.clear()
-    doc.classes.classes.update(by_name)
-    stream = io.StringIO()
-    with _fixed_metadata():
-        doc.write(stream)
-    return doc.encode(stream.getvalue())
 
 
 def _colour(layer: str) -> int:
@@ -106,8 +83,7 @@ def _unique(name: str, used: set[str]) -> str:
 
 def model_dxf(model: Model) -> bytes:
     """The drawing's bytes (R2013 ASCII DXF)."""
-    with _fixed_metadata():
-        doc = ezdxf.new("R2013")
+    doc = new_drawing("R2013")
     unit_m = jsonl.UNITS_M.get(model.units, 1.0)
     doc.header["$INSUNITS"] = model.insunits
     doc.header["$MEASUREMENT"] = 0 if model.units in IMPERIAL else 1
@@ -170,7 +146,7 @@ def model_dxf(model: Model) -> bytes:
         group = doc.groups.new(_unique(room.label, groups), description=room.gid)
         members = [h for gid in sorted(room.members) for h in handles.get(gid, [])]
         group.extend(members + [outline, label])
-    return _bytes(doc)
+    return drawing_bytes(doc)
 
 
 def ies_text(name: str, table: dict) -> bytes:
