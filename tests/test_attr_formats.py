@@ -38,7 +38,7 @@ SCMAP = (b'{"format":"walkthrough.scmap","version":"1.0","provenance":[]}\n'
          b'{"name":"glass","layer":"A-GLAZ*","color":"#00ff00","surface":"GLASS",'
          b'"transmittance":[0.9,0.9,0.9],"opaque":false}\n'
          b'{"block":"DESK*","color":3,"reflectance":[0.3,0.3,0.3]}\n')
-LUM = (b'{"format":"walkthrough.lum","version":"1.0","provenance":[]}\n'
+LUM = (b'{"format":"walkthrough.lum","version":"1.1","provenance":[]}\n'
        b'{"kind":"type","type":"t","lumens":3200.0,"color":[1.0,0.9,0.8],'
        b'"distribution":{"kind":"spot","hotspot":30.0,"falloff":45.0}}\n'
        b'{"kind":"assign","layer":"E-*","circuit":"C1","type":"t"}\n'
@@ -58,6 +58,11 @@ def test_round_trip_is_byte_identical(module, obj):
 def test_hand_written_files_round_trip(module, data):
     assert module.dumps(module.read(data, "x")) == data
     assert module.summary(module.read(data, "x"))
+
+
+def test_a_lum_of_version_1_0_still_reads_and_is_written_as_the_current_version():
+    old = LUM.replace(b'"version":"1.1"', b'"version":"1.0"')
+    assert lum.dumps(lum.read(old, "x")) == LUM
 
 
 def test_sc_orders_by_name():

@@ -1,6 +1,8 @@
 """walkinfo: one screen per good file, one located line and exit 1 for a bad one."""
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from formats import registry
@@ -11,11 +13,16 @@ from test_formats import example_bytes, make_display
 @pytest.mark.parametrize("fmt", list(registry.MODULES))
 def test_summary_of_each_format(fmt, tmp_path, capsys):
     f = tmp_path / "model.file"
-    f.write_bytes(example_bytes(fmt))
+    data = example_bytes(fmt)
+    f.write_bytes(data)
     assert walkinfo.main([str(f)]) == 0
     out, err = capsys.readouterr()
     first = out.splitlines()[0]
-    version = registry.module(fmt).VERSION
+    # The version the file was written at: the module's, or an older one where the
+    # file needs nothing newer (a partition or cell file without a frame is 1.0)
+    version = json.loads(data.split(b"\n", 1)[0])["version"] if data[:1] == b"{" else \
+        registry.module(fmt).VERSION
+    assert version.split(".")[0] == registry.module(fmt).VERSION.split(".")[0]
     assert first.startswith(f"{f}: {fmt} {version}")
     assert len(out.splitlines()) > 2 and err == ""
 

@@ -821,9 +821,10 @@ function updateHud(info, now, force = false) {
     ? `fine${info.samples > 1 ? `, ${info.samples} samples` : ""}`
     : `blending ${Math.round(100 * info.blend)}% fine`;
   const fps = state.frameMs > 0 ? ` (${(1000 / state.frameMs).toFixed(0)} fps)` : "";
-  const timing = info.idle ? "refined: nothing drawn until the view, levels or exposure change"
-    : `frame ${state.frameMs.toFixed(1)} ms${fps}   draw ${info.ms.toFixed(1)} ms` +
-      `${state.playing ? `   path frame ${state.frame}` : ""}`;
+  const timing = `frame ${state.frameMs.toFixed(1)} ms${fps}   ` +
+    (info.idle ? "refined: nothing drawn until the view, levels or exposure change"
+      : `draw ${info.ms.toFixed(1)} ms`) +
+    `${state.playing ? `   path frame ${state.frame}` : ""}`;
   hud.textContent = `cell ${info.cell ?? "outside"}   ${info.polygons} polygons   ` +
     `${info.drawn} triangles   ${level}\n${timing}`;
 }
