@@ -85,7 +85,9 @@ def _escapes(pf: poly.PolyFile, scene: RayScene, emitters: list[list[int]],
     u = rng.random((len(origins), 2))
     r, phi = np.sqrt(u[:, 0]), 2.0 * np.pi * u[:, 1]
     local = np.column_stack([r * np.cos(phi), r * np.sin(phi), np.sqrt(1.0 - u[:, 0])])
-    frames = np.array([axis_frame(n) for n in normals])
+    # One frame per distinct normal (the rays of one polygon share it), the same numbers
+    distinct, which = np.unique(normals, axis=0, return_inverse=True)
+    frames = np.array([axis_frame(n) for n in distinct]).reshape(-1, 3, 3)[which.ravel()]
     about = np.einsum("nk,nkj->nj", local, frames)
     shares = []
     for sign in (1.0, -1.0):
