@@ -80,3 +80,33 @@ def test_closest_agrees_with_intersect():
     poly, t = scene.closest(o, d)
     assert np.array_equal(poly, hits.polygon)
     assert np.array_equal(t, hits.t)
+
+
+def test_triangles_of_many_polygons_are_each_polygons_own_triangulation():
+    """The batched convexity test fans only what triangulate itself would fan:
+    seeded convex, concave, nearly straight-cornered, collinear-cornered and
+    degenerate polygons give exactly the triangles triangulate gives, in order."""
+    rng = np.random.default_rng(11)
+    polygons = []
+    for k in range(400):
+        n = int(rng.integers(3, 9))
+        angles = np.sort(rng.uniform(0, 2 * np.pi, n))
+        radius = rng.uniform(0.5, 1.5, n) if k % 3 else np.ones(n)      # every third convex
+        ring = np.stack([radius * np.cos(angles), radius * np.sin(angles), np.zeros(n)], axis=1)
+        if k % 7 == 0:                                                    # a straight corner
+            ring = np.insert(ring, 1, 0.5 * (ring[0] + ring[1]), axis=0)
+        if k % 11 == 0:                                                   # nearly straight
+            ring = np.insert(ring, 1, 0.5 * (ring[0] + ring[1]) + [1e-9, 1e-9, 0], axis=0)
+        if k % 13 == 0:
+            ring[:] = ring[0]                                             # degenerate
+        turn = rng.normal(size=3)
+        q, _ = np.linalg.qr(np.column_stack([turn, rng.normal(size=3), rng.normal(size=3)]))
+        polygons.append((k, ring @ q.T * 1e3 + rng.normal(size=3) * 1e6))
+    tris, owner = triangles_of(polygons)
+    want, want_owner = [], []
+    for pid, v in polygons:
+        idx = triangulate(v)
+        want.extend(v[idx])
+        want_owner.extend([pid] * len(idx))
+    np.testing.assert_array_equal(tris, np.array(want).reshape(-1, 3, 3))
+    np.testing.assert_array_equal(owner, want_owner)

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from formats.area import newell_normal
 from walklib.geom.triangulate import triangulate
 
 T_INF = 1e30
@@ -35,13 +36,42 @@ class Hits:
     front: np.ndarray
 
 
+# A polygon whose every corner turns its normal's way by more than this share of
+# its sharpest turn is convex beyond doubt: fanned without triangulate's own test
+CLEARLY_CONVEX = 1e-6
+
+
 def triangles_of(polygons) -> tuple[np.ndarray, np.ndarray]:
-    """Triangles of a list of (id, (k, 3) vertices): ((m, 3, 3) float, (m,) ids)."""
+    """Triangles of a list of (id, (k, 3) vertices): ((m, 3, 3) float, (m,) ids).
+
+    Each polygon's triangles are `triangulate`'s, in the polygons' order. The
+    polygons of one vertex count are looked at together: those clearly convex
+    (every corner turning the Newell normal's way by more than CLEARLY_CONVEX
+    of the largest turn, where triangulate's test also finds them convex) get
+    its fan from vertex 0 at once, the others go through triangulate itself.
+    """
+    items = [(pid, np.asarray(v, dtype=np.float64)) for pid, v in polygons]
+    fans: dict[int, np.ndarray] = {}
+    convex = np.zeros(len(items), dtype=bool)
+    by_size: dict[int, list[int]] = {}
+    for k, (_, v) in enumerate(items):
+        by_size.setdefault(len(v), []).append(k)
+    for n, members in by_size.items():
+        if n < 4:
+            continue
+        v = np.stack([items[k][1] for k in members])
+        edges = np.roll(v, -1, axis=1) - v
+        turns = np.einsum("mnc,mc->mn", np.cross(np.roll(edges, 1, axis=1), edges),
+                          newell_normal(v))
+        scale = np.abs(turns).max(axis=1)
+        clear = (turns > CLEARLY_CONVEX * scale[:, None]).all(axis=1) & (scale > 0.0)
+        convex[np.asarray(members)[clear]] = True
+        i = np.arange(1, n - 1)
+        fans[n] = np.stack([np.zeros(n - 2, dtype=np.int64), i, i + 1], axis=1)
     tris = []
     owner = []
-    for pid, v in polygons:
-        v = np.asarray(v, dtype=np.float64)
-        idx = triangulate(v)
+    for k, (pid, v) in enumerate(items):
+        idx = fans[len(v)] if convex[k] else triangulate(v)
         if len(idx):
             tris.append(v[idx])
             owner.append(np.full(len(idx), pid, dtype=np.int64))
