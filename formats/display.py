@@ -122,16 +122,6 @@ class DisplayFile(jsonl.Framed):
             return self.colors
         return decode_compact(self.chroma, self.intensity, self.scale)
 
-    def to_local(self, points) -> np.ndarray:
-        """World points or directions (..., 3) in the frame of the cells and tree."""
-        p = np.asarray(points, dtype=np.float64)
-        return p if self.frame is None else p @ np.asarray(self.frame).T
-
-    def to_world(self, points) -> np.ndarray:
-        """Points or directions (..., 3) of the frame of the cells, in world coordinates."""
-        p = np.asarray(points, dtype=np.float64)
-        return p if self.frame is None else p @ np.asarray(self.frame)
-
     def locate(self, point) -> int | None:
         """The cell holding a world point (ties on a plane go above), None outside
         the bounds (the cells' bounds in the frame where there is one)."""

@@ -81,13 +81,21 @@ def is_opening(p: poly.Polygon, layers: list[str], acis: list[int],
             name may match, unless it also matches one of NOT_OPENING_NAMES
             (a window frame is not a window)
     """
+    return _marked(p, layers, acis, surfaces, names or [], NOT_OPENING_NAMES)
+
+
+def _marked(p: poly.Polygon, layers: list[str], acis: list[int], surfaces: list[str],
+            names: list[str], not_names: list[str]) -> bool:
+    """Whether a polygon's layer (the source layer or the surface name's), colour
+    index or surface name matches, or its layer or surface name matches one of
+    the name heuristics and none of not_names."""
     name_layer, colour = parse_surface_name(p.surface)
     layer = p.source.get("layer", name_layer)
     if (repair.matches(layer, layers) or repair.matches(name_layer, layers)
             or (colour is not None and colour.aci in acis)
             or repair.matches(p.surface, surfaces)):
         return True
-    return any(repair.matches(name, names or []) and not repair.matches(name, NOT_OPENING_NAMES)
+    return any(repair.matches(name, names) and not repair.matches(name, not_names)
                for name in (layer, p.surface))
 
 
@@ -163,13 +171,7 @@ def inset_surfaces(polygons: list[poly.Polygon], opening: list[bool],
 def is_glazing(p: poly.Polygon) -> bool:
     """Whether an opening is glazing by name or colour (GLAZING_LAYERS,
     GLAZING_ACI, GLAZING_NAMES), not a door or an empty opening."""
-    name_layer, colour = parse_surface_name(p.surface)
-    layer = p.source.get("layer", name_layer)
-    if (repair.matches(layer, GLAZING_LAYERS) or repair.matches(name_layer, GLAZING_LAYERS)
-            or (colour is not None and colour.aci in GLAZING_ACI)):
-        return True
-    return any(repair.matches(name, GLAZING_NAMES) and not repair.matches(name, ["*door*"])
-               for name in (layer, p.surface))
+    return _marked(p, GLAZING_LAYERS, GLAZING_ACI, [], GLAZING_NAMES, ["*door*"])
 
 
 def projected(v: np.ndarray, plane: poly.Polygon) -> np.ndarray:
@@ -284,22 +286,23 @@ def cut_openings(pf: poly.PolyFile, keep: bool = False, layers: list[str] | None
     names = DEFAULT_NAMES if defaults else []
     tol = repair.model_tolerance(pf, tolerance)
     polygons = pf.polygons
-    # Whether a polygon is an opening depends on its surface name and layer only
-    verdicts: dict[tuple[str, str | None], bool] = {}
-    opening = []
+    # Whether a polygon is an opening, and glazing, depends on its surface name and
+    # layer only
+    verdicts: dict[tuple[str, str | None], tuple[bool, bool]] = {}
+    opening, named_glass = [], []
     for p in polygons:
         key = (p.surface, p.source.get("layer"))
         if key not in verdicts:
-            verdicts[key] = is_opening(p, layers, acis, surfaces, names)
-        opening.append(verdicts[key])
+            is_open = is_opening(p, layers, acis, surfaces, names)
+            verdicts[key] = (is_open, is_open and is_glazing(p))
+        opening.append(verdicts[key][0])
+        named_glass.append(verdicts[key][1])
     groups = repair.plane_groups([p.vertices for p in polygons],
                                  [p.normal for p in polygons], tol)
     insetted = inset_surfaces(polygons, opening, groups, tol) if insets and defaults else {}
     by_inset = sorted(insetted)
-    glazing = [False] * len(polygons)
-    if glass == "keep":
-        glazing = [(o and is_glazing(p)) or insetted.get(p.surface, False)
-                   for o, p in zip(opening, polygons)]
+    glazing = [glass == "keep" and (g or insetted.get(p.surface, False))
+               for g, p in zip(named_glass, polygons)]
     if by_inset:
         opening = [o or p.surface in insetted for o, p in zip(opening, polygons)]
     # Find the hosts of each opening among the polygons of its plane: the

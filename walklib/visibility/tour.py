@@ -88,6 +88,7 @@ import shapely
 
 from formats import cell, jsonl, partition, path, poly
 from walklib.geom.planeunion import PLANE_AXES, flat_shape, rectangle
+from walklib.geom.polygon import polygon_area
 from walklib.geom.rays import RayScene
 from walklib.geom.sets import DisjointSets
 from walklib.visibility import subdivide
@@ -192,25 +193,16 @@ def floors_face_down(polygons: list[poly.Polygon], normal: np.ndarray, mpu: floa
     either way (after repair a floor between two storeys is drawn once,
     as the floor above or as the ceiling below).
     """
-    up = down = 0.0
-    low = []
-    for p in polygons:
-        nz = normal[p.id, 2]
-        if abs(nz) >= math.cos(FLOOR_SLOPE):
-            low.append((float(p.vertices[:, 2].min()), nz, p))
+    low = [(float(p.vertices[:, 2].min()), normal[p.id, 2] > 0, p) for p in polygons
+           if abs(normal[p.id, 2]) >= math.cos(FLOOR_SLOPE)]
     if not low:
         return False
-    bottom = min(z for z, _, _ in low)
-    band = FLOOR_BAND_M / mpu
-    for z, nz, p in low:
-        if z <= bottom + band:
-            a = float(np.linalg.norm(np.cross(p.vertices[1:-1] - p.vertices[0],
-                                              p.vertices[2:] - p.vertices[0]).sum(axis=0))) / 2
-            if nz > 0:
-                up += a
-            else:
-                down += a
-    return down > up
+    top = min(z for z, _, _ in low) + FLOOR_BAND_M / mpu
+    area = {True: 0.0, False: 0.0}
+    for z, up, p in low:
+        if z <= top:
+            area[up] += polygon_area(p.vertices)
+    return area[False] > area[True]
 
 
 class Building:
