@@ -72,6 +72,26 @@ DESCRIPTION
     model (only its floors and ceilings then bound cells, which are whole
     storeys) is warned about, naming the angle.
 
+    The frame names the model's axes after the nearest of x, y, z. A turn
+    of more than 45 degrees about z (45.1, 73) is therefore cut as the model
+    turned by the nearest quarter turn, and its cells are those of that
+    model, not always the unturned model's: where two planes tie (the
+    mirror-image jambs of a window) the lower offset wins, and a quarter
+    turn flips which one that is (the office turned 73 degrees: 3 of its
+    875 cells differ from the unturned office's, none from the office
+    turned 90). A model tilted about x or y (a drawing whose z is not up,
+    by less than 45 degrees) gets a tilted frame, its own up as its z: it
+    is cut in its own axes (the office tilted 20 degrees about x: the
+    unturned office's cells and potentially visible sets), mkpath stands
+    the eye above its own floors and writes the frame's z as each key's up,
+    so render's view stands upright on them, and mkdisplay and render look
+    cells up through the frame. The radiosity, the display file's vertices
+    and the path stay in world coordinates; where the drawing's z was meant
+    to be up, turn it upright before dxf2poly instead. A model tilted by more than 45 degrees
+    is named lying on its side (its own up is then the frame's x or y, its
+    walls' axis the frame's z): the cells are still its own, but mkpath
+    takes walls for floors and its tour is of no use; turn it upright first.
+
     Coplanarity is decided with --tolerance, a fraction of the model's
     bounding-box diagonal: polygon bounds within it of a plane are snapped to
     the plane once, so walls a rounding error off their plane and models far

@@ -19,7 +19,7 @@ from scipy.spatial.transform import Rotation
 from formats import cell, jsonl, partition, poly
 from stages import partition as partition_stage
 from walklib.visibility import subdivide
-from test_stability import Building, find
+from test_stability import PROV, Building, find
 
 ROOMS = Building([0.0, 2.0, 5.0, 7.0], [0.0, 3.0, 4.5], 2.5,
                  {("x", 1, 0): (0.2, 0.6), ("x", 2, 0): (0.25, 0.5), ("x", 1, 1): None,
@@ -47,7 +47,10 @@ TURNS = [("z 30", Rotation.from_euler("z", 30, degrees=True).as_matrix(), np.zer
          ("z -40.3, far", Rotation.from_euler("z", -40.3, degrees=True).as_matrix(),
           np.array([1e6, -2e6, 0.0])),
          ("any", Rotation.from_euler("xyz", [12.0, -7.5, 33.0], degrees=True).as_matrix(),
-          np.array([3.0, 4.0, 5.0]))]
+          np.array([3.0, 4.0, 5.0])),
+         ("x 20", Rotation.from_euler("x", 20, degrees=True).as_matrix(), np.zeros(3)),
+         ("y -20, far", Rotation.from_euler("y", -20, degrees=True).as_matrix(),
+          np.array([-5e5, 2e5, 1e5]))]
 
 
 def test_unturned_model_has_no_frame():
@@ -166,6 +169,63 @@ def test_tour_of_a_turned_building_is_the_tour_turned():
         assert np.abs(a.target() @ R.T + offset - b.target()).max() < rounding
 
 
+def test_tour_of_a_tilted_building_stands_on_its_floors():
+    """A building tilted about x or y (its floors no longer level) is toured in
+    its own frame: every key's eye is at the unturned tour's height above its
+    floors, and every key's up is the building's own z axis (so render's
+    view stands upright on its floors); tilted by 12 and 7.5 degrees about x
+    and y (and turned 33 about z) the tour is the unturned one turned. A
+    building turned about z only keeps keys without up (the world's z)."""
+    from formats import path
+    from walklib.visibility import tour
+    pf = ROOMS.polyfile()
+    home = partitioned(pf)
+    opaque = np.ones(len(pf.polygons), bool)
+    want = tour.plan(home, find(home, pf), pf, opaque)
+    keys_a = [e for e in want.events if isinstance(e, path.Key)]
+    heights = {round(float(k.eye[2]), 9) for k in keys_a}
+    assert all(k.up is None for k in keys_a) and len(heights) == 1
+    for name, R, offset in (TURNS[2], TURNS[3], TURNS[4], TURNS[1]):
+        turned_pf = moved(pf, R, offset)
+        part = partitioned(turned_pf)
+        got = tour.plan(part, find(part, turned_pf), turned_pf, opaque)
+        keys_b = [e for e in got.events if isinstance(e, path.Key)]
+        assert got.order == want.order and len(keys_b) > 0
+        rounding = 1e-9 * SIZE + 1e-15 * np.abs(offset).max()
+        tilted = not name.startswith("z")
+        for b in keys_b:
+            # In the building's own coordinates: at the eye height, inside it
+            own = (b.eye - offset) @ R
+            assert abs(float(own[2]) - next(iter(heights))) < rounding
+            assert np.all(own[:2] > 0) and own[0] < 7.0 and own[1] < 4.5
+            if tilted:
+                assert np.abs(b.up - R[:, 2]).max() < 1e-12
+            else:
+                assert b.up is None
+        if name == "any":
+            assert len(keys_a) == len(keys_b)
+            for a, b in zip(keys_a, keys_b):
+                assert np.abs(a.eye @ R.T + offset - b.eye).max() < rounding
+                assert np.abs(a.target() @ R.T + offset - b.target()).max() < rounding
+        # The path reads back with its up vectors, and render's pose has them
+        walk = path.read(path.dumps(path.Path(pf.units, "tour", 30.0, got.events, PROV)))
+        up = walk.pose_at(0.0)[2]
+        assert np.abs(up - (R[:, 2] if tilted else (0.0, 0.0, 1.0))).max() < 1e-12
+
+
+def test_a_model_tilted_past_45_degrees_is_named_on_its_side():
+    """As partition --help says: tilted 60 degrees about x, the model's own
+    axes are found (its cells are its own, as many as unturned), but named
+    after the nearest of x, y, z its up is the frame's y and its y axis the
+    frame's z."""
+    pf = ROOMS.polyfile()
+    R = Rotation.from_euler("x", 60, degrees=True).as_matrix()
+    part = partitioned(moved(pf, R))
+    assert len(part.leaves()) == len(partitioned(pf).leaves())
+    assert np.abs(np.abs(part.frame[2] @ R[:, 1]) - 1.0) < 1e-12
+    assert np.abs(np.abs(part.frame[1] @ R[:, 2]) - 1.0) < 1e-12
+
+
 def test_display_file_looks_cells_up_through_the_frame():
     """mkdisplay carries the frame; the display's locate agrees with the partition's
     for world points, and the file reads back with it (version 1.2)."""
@@ -193,24 +253,28 @@ def test_display_file_looks_cells_up_through_the_frame():
 
 
 @pytest.mark.slow
-def test_office_turned_30_degrees_gets_the_same_cells_and_pvs(sample_chain):
-    """The office turned 30 degrees about z, partitioned as the partition program
-    does (in its own axes, at the Makefile's threshold): the chain's cells, boxes
-    to 1e-9 of its size, and the chain's conservative PVS in a spread of cells
-    (all but at most one of them: where a cubicle-like cover ends exactly at an
-    enclosure's edge, rounding may still decide occluder fusion; the repaired
-    office differs so in 2 of its 875 cells)."""
+@pytest.mark.parametrize("axis,degrees", [("z", 30.0), ("x", 20.0)], ids=["z 30", "x 20"])
+def test_office_turned_30_degrees_gets_the_same_cells_and_pvs(sample_chain, axis, degrees):
+    """The office turned 30 degrees about z (or tilted 20 degrees about x),
+    partitioned as the partition program does (in its own axes, at the
+    Makefile's threshold): the chain's cells, boxes to 1e-9 of its size, and
+    the chain's conservative PVS, polygon for polygon, in a spread of cells and
+    in cells 452 and 656, where covers end exactly at enclosures' edges and
+    rounding decided occluder fusion before it read covers to the allowance
+    (tests/test_visibility_rounding.py). Every one of the 875 cells agrees
+    (measured; the spread keeps the test short)."""
     from formats import sc
     from walklib.visibility import cells, portals, pvs
     stem = sample_chain("office", "cell")
     pf, scf = poly.read(stem + ".poly"), sc.read(stem + ".sc")
     home, cf = partition.read(stem + ".partition"), cell.read(stem + ".cell")
     opaque = cells.opaque_mask(pf, scf)
-    R = Rotation.from_euler("z", 30, degrees=True).as_matrix()
+    R = Rotation.from_euler(axis, degrees, degrees=True).as_matrix()
     turned = moved(pf, R)
     limits = subdivide.Limits(**{**home.limits})
     frame, angle = subdivide.frame_for([p.vertices for p in turned.polygons], limits.tolerance)
-    assert angle == pytest.approx(30.0, abs=1e-9)
+    assert angle == pytest.approx(degrees, abs=1e-9)
+    assert np.abs(frame @ R - np.eye(3)).max() < 1e-12
     part, _ = subdivide.partition_model(turned, opaque, subdivide.Weights(**home.weights),
                                         home.threshold, limits, frame=frame)
     size = float(np.max(home.bounds[1] - home.bounds[0]))
@@ -221,6 +285,7 @@ def test_office_turned_30_degrees_gets_the_same_cells_and_pvs(sample_chain):
     vis = pvs.Visibility.build(portals.Geometry.build(
         boxes, subdivide.in_frame(turned, part.frame).polygons, opaque))
     index_of = {int(i): k for k, i in enumerate(p.id for p in pf.polygons)}
-    differ = [c for c in range(0, len(cf.cells), 37)
+    spread = sorted({*range(0, len(cf.cells), 37), 452, 656})
+    differ = [c for c in spread
               if pvs.conservative(vis, c)[0].tolist() != [index_of[i] for i in cf.cells[c].pvs]]
-    assert len(differ) <= 1
+    assert differ == []

@@ -513,24 +513,60 @@ def _covered_box(q, u_lo, u_hi, v_lo, v_hi, us_start, us, vs_start, vs, sums_sta
 
 
 @numba.njit(cache=True)
+def _covered_within(q, u_lo, u_hi, v_lo, v_hi, grow, noise, us_start, us, vs_start, vs,
+                    sums_start, sums):
+    """The box [u_lo, u_hi] x [v_lo, v_hi] grown by `grow` and then shrunk by
+    noise on every side (never past its middle) lies in covered grid cells
+    of occluder plane q: an edge within noise of the cover's edge is inside."""
+    a, b = u_lo - grow + noise, u_hi + grow - noise
+    if a > b:
+        a = b = 0.5 * (u_lo + u_hi)
+    c, d = v_lo - grow + noise, v_hi + grow - noise
+    if c > d:
+        c = d = 0.5 * (v_lo + v_hi)
+    return _covered_box(q, a, b, c, d, us_start, us, vs_start, vs, sums_start, sums)
+
+
+@numba.njit(cache=True)
 def _cover_margin(q, u_lo, u_hi, v_lo, v_hi, us_start, us, vs_start, vs, sums_start, sums,
-                  reach):
+                  reach, noise):
     """How far occluder plane q's cover reaches around the box [u_lo, u_hi] x
-    [v_lo, v_hi] (a polygon's shadow on it): the largest margin m <= reach
-    (to a 2^-24 of reach) such that the box grown by m on every side is
-    covered; -1 where the box itself is not."""
-    if not _covered_box(q, u_lo, u_hi, v_lo, v_hi, us_start, us, vs_start, vs, sums_start,
-                        sums):
+    [v_lo, v_hi] (a polygon's shadow on it), read to noise (`_covered_within`):
+    the largest distance m <= reach from an edge of the box to a line of the
+    plane's grid beyond it such that the box grown by m is covered; -1 where
+    the box itself is not. A margin is a difference of the model's own
+    coordinates, so two planes' margins are equal up to rounding or differ
+    by a feature of the model, far more than noise."""
+    if not _covered_within(q, u_lo, u_hi, v_lo, v_hi, 0.0, noise, us_start, us, vs_start,
+                           vs, sums_start, sums):
         return -1.0
-    lo, hi = 0.0, reach
-    for _ in range(24):
-        m = 0.5 * (lo + hi)
-        if _covered_box(q, u_lo - m, u_hi + m, v_lo - m, v_hi + m, us_start, us, vs_start,
-                        vs, sums_start, sums):
-            lo = m
+    gu = us[us_start[q]:us_start[q + 1]]
+    gv = vs[vs_start[q]:vs_start[q + 1]]
+    steps = np.empty(len(gu) + len(gv) + 1)
+    n = 0
+    for g in gu:
+        m = max(u_lo - g, g - u_hi)
+        if 0.0 < m < reach:
+            steps[n] = m
+            n += 1
+    for g in gv:
+        m = max(v_lo - g, g - v_hi)
+        if 0.0 < m < reach:
+            steps[n] = m
+            n += 1
+    steps[n] = reach
+    steps = np.sort(steps[:n + 1])
+    # Covered for a growth up to a step, not past it (the grown box only grows):
+    # the last step covered, by bisection
+    lo, hi = -1, len(steps)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if _covered_within(q, u_lo, u_hi, v_lo, v_hi, steps[mid], noise, us_start, us,
+                           vs_start, vs, sums_start, sums):
+            lo = mid
         else:
-            hi = m
-    return lo
+            hi = mid
+    return 0.0 if lo < 0 else steps[lo]
 
 
 @numba.njit(cache=True)
@@ -546,9 +582,9 @@ def _enclosure(verts, first, end, box, axis, offset, us_start, us, vs_start, vs,
     plane is one whose cover holds the polygon's shadow on it (the box of
     its other two coordinates), the one whose cover reaches farthest around
     the shadow (a cubicle's panel before the side of the desk the polygon
-    belongs to), the nearer of equals; with none, the cell's face (a
-    cubicle is open to the ceiling). Every axis is treated alike, so the
-    enclosure turns with the model.
+    belongs to), the nearer of equals (margins within noise of each other);
+    with none, the cell's face (a cubicle is open to the ceiling). Every
+    axis is treated alike, so the enclosure turns with the model.
     """
     plo = np.empty(3)
     phi = np.empty(3)
@@ -576,13 +612,16 @@ def _enclosure(verts, first, end, box, axis, offset, us_start, us, vs_start, vs,
         u = 1 if a == 0 else 0
         v = 2 if a != 2 else 1
         score = _cover_margin(q, plo[u], phi[u], plo[v], phi[v], us_start, us, vs_start, vs,
-                              sums_start, sums, reach)
+                              sums_start, sums, reach, noise)
         if score < 0.0:
             continue
-        if below and (score > score_lo[a] or (score == score_lo[a] and o > lo[a])):
-            lo[a], qlo[a], score_lo[a] = o, q, score
-        if above and (score > score_hi[a] or (score == score_hi[a] and o < hi[a])):
-            hi[a], qhi[a], score_hi[a] = o, q, score
+        # Margins within noise of each other are equal (the nearer plane wins)
+        if below and (score > score_lo[a] + noise or
+                      (score >= score_lo[a] - noise and o > lo[a])):
+            lo[a], qlo[a], score_lo[a] = o, q, max(score, score_lo[a])
+        if above and (score > score_hi[a] + noise or
+                      (score >= score_hi[a] - noise and o < hi[a])):
+            hi[a], qhi[a], score_hi[a] = o, q, max(score, score_hi[a])
     return lo, hi, qlo, qhi
 
 
@@ -747,7 +786,10 @@ def _enclosed(verts, first, end, window, lo, hi, qlo, qhi, us_start, us, vs_star
                 return False
             # Their hull within the face (beyond its edges a segment enters
             # through the face next to it), its box grown by the allowance
-            inside = _clip_rect(_hull_2d(crossings[:pairs]), lo[u], hi[u], lo[v], hi[v])
+            # (grown by noise: a hull that reaches the face's edge to rounding
+            # meets the face in every frame)
+            inside = _clip_rect(_hull_2d(crossings[:pairs]), lo[u] - noise, hi[u] + noise,
+                                lo[v] - noise, hi[v] + noise)
             if len(inside) == 0:
                 continue
             if q < 0:
@@ -937,10 +979,14 @@ def conservative(vis: Visibility, c: int) -> tuple[np.ndarray, dict]:
       frame.
     - Occluder fusion chooses each polygon's enclosure by comparisons of
       whole covers (`_enclosure`) and treats every axis alike, so it turns
-      with the model; where a cover ends exactly at an enclosure's edge (a
-      panel against the next) rounding may still decide, and a polygon or
-      two of a large model may then differ between frames (always on the
-      side of inclusion in one of them).
+      with the model. Where a cover ends exactly at an enclosure's edge (a
+      panel against the next, a desk against a panel, lines grazing the top
+      of a cubicle's panels) the allowance decides, not rounding: a shadow
+      within it of a cover's edge is covered (`_covered_within`), margins
+      are distances to the cover's grid lines and equal within it
+      (`_cover_margin`, the nearer plane then wins), and a hull of
+      crossings within it of an open face's edge enters the face
+      (`_enclosed`, toward inclusion).
     - Portals carry no hairlines: rounding where a wall's edge runs along a
       face's edge neither makes a portal nor widens one's hull
       (walklib/visibility/portals.py).

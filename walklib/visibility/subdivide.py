@@ -44,7 +44,12 @@ coplanarity tolerance read as an angle (`frame_for`): the polygons are
 turned into the frame (`in_frame`), subdivided there, and the partition
 records the frame, so that its boxes and offsets stay in the frame's
 coordinates and its consumers turn points in and out in one place
-(formats/partition.py, `Partition.to_local`).
+(formats/partition.py, `Partition.to_local`). The axes are found in 3D,
+so a model tilted about x or y gets a tilted frame whose z is its own up.
+The frame names them after the nearest of x, y, z: a model turned by more
+than 45 degrees is cut as the model turned by the nearest quarter turn,
+whose tied planes (mirror images, the lower offset winning) may split
+otherwise than the unturned model's (`partition --help`).
 """
 from __future__ import annotations
 

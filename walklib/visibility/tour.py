@@ -103,6 +103,7 @@ CORNER_STEP = math.radians(15.0)     # the turn of the way at one key of a round
 MAX_KEY_TURN = math.radians(30.0)    # the largest change of gaze between two keys
 NEIGHBOURS = 2.5                     # samples this many grid steps apart may be joined
 TOLERANCE_M = 1e-3                   # offsets off surfaces, points taken as one
+TILT = 1e-9                          # a frame whose z leaves the world's by more is tilted
 HOLD = 1e-3                          # seconds between a key and its copy (_Keys.hold)
 JITTER = ((1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0))  # floor rays retried so
 
@@ -860,7 +861,10 @@ def plan(part: partition.Partition, cf: cell.CellFile, pf: poly.PolyFile, opaque
     start  : None, a room id, or a point in model units
 
     A partition with a frame is toured in the frame's coordinates (the
-    model turned into them, its z axis up) and the tour turned back.
+    model turned into them, its z axis up) and the tour turned back. Where
+    the frame is tilted (its z axis is not the world's), the keys carry the
+    frame's z axis as their up, so that the eye height is above the model's
+    floors and the view stands upright on them.
     """
     if part.frame is None:
         return _plan(part, cf, pf, opaque, walker, start)
@@ -869,6 +873,10 @@ def plan(part: partition.Partition, cf: cell.CellFile, pf: poly.PolyFile, opaque
     local = _plan(dataclasses.replace(part, frame=None), cf,
                   subdivide.in_frame(pf, part.frame), opaque, walker, start)
     back = part.to_world
+    if np.abs(np.asarray(part.frame)[2] - (0.0, 0.0, 1.0)).max() > TILT:
+        local = dataclasses.replace(local, events=[
+            dataclasses.replace(e, up=np.array([0.0, 0.0, 1.0]))
+            if isinstance(e, path.Key) and e.up is None else e for e in local.events])
     events = [dataclasses.replace(e, **{k: back(getattr(e, k)) for k in
                                         ("eye", "look_at", "gaze", "up")
                                         if getattr(e, k) is not None})
