@@ -6,10 +6,14 @@ Page: schemas/poly.md. Schema: schemas/poly.schema.json.
 """
 from __future__ import annotations
 
+import gc
 from collections import Counter
+from itertools import chain
+from operator import itemgetter
 from dataclasses import dataclass, field
 
 import numpy as np
+import orjson
 
 from formats import jsonl
 from formats.area import polygon_area
@@ -74,7 +78,62 @@ class PolyFile:
 
 
 def dumps(pf: PolyFile) -> bytes:
-    return jsonl.dumps(pf.header(), (p.record() for p in pf.polygons))
+    """The file's bytes: jsonl.dumps of the header and every record.
+
+    The coordinates of all polygons are checked and made canonical at once
+    (finite, -0.0 as 0.0) and each record handed to orjson as plain lists,
+    which it writes in the same shortest form as the arrays; a polygon
+    whose fields are not of the plain types (float arrays, int id, str
+    surface, str source values) is written the general way, and a number
+    that is not finite is located and reported by it.
+    """
+    lines = _dump_records(pf.polygons)
+    if lines is None:
+        return jsonl.dumps(pf.header(), (p.record() for p in pf.polygons))
+    return b"".join([jsonl.dump_line(pf.header()), *lines])
+
+
+def _dump_records(polygons: list[Polygon]) -> list[bytes] | None:
+    """Each polygon's line as jsonl.dump_line writes its record, or None
+    where a coordinate is not finite (the caller's general path says where)."""
+    sizes = []
+    for p in polygons:
+        v, n = p.vertices, p.normal
+        if (type(v) is not np.ndarray or v.dtype.kind != "f" or v.ndim != 2
+                or v.shape[1] != 3 or type(n) is not np.ndarray
+                or n.dtype.kind != "f" or n.shape != (3,)):
+            return None                   # not plain (k, 3) and (3,) floats: the general way
+        sizes.append(len(v))
+    if not polygons:
+        return []
+    every = np.concatenate([p.vertices for p in polygons]).astype(np.float64) + 0.0
+    normals = np.concatenate([p.normal for p in polygons]).astype(np.float64).reshape(-1, 3) + 0.0
+    if not (np.isfinite(every).all() and np.isfinite(normals).all()):
+        return None
+    # Each polygon's vertices as a row of one (m, k, 3) array per size k
+    size = np.array(sizes)
+    start = np.cumsum(size) - size
+    views: list = [None] * len(polygons)
+    for k in np.unique(size).tolist():
+        index = np.flatnonzero(size == k)
+        block = every[start[index][:, None] + np.arange(k)]
+        for i, rows in zip(index.tolist(), block):
+            views[i] = rows
+    dump, option = orjson.dumps, orjson.OPT_SERIALIZE_NUMPY
+    out = []
+    for p, v, normal in zip(polygons, views, normals):
+        source = p.source
+        if (type(p.id) is not int or type(p.surface) is not str
+                or (source and not all(type(x) is str for x in source.values()))):
+            out.append(jsonl.dump_line(p.record()))
+            continue
+        r = {"id": p.id, "surface": p.surface, "vertices": v, "normal": normal}
+        if source:
+            r["source"] = source
+        if p.parents is not None:
+            r["parents"] = jsonl._clean(list(p.parents))
+        out.append(dump(r, option=option) + b"\n")
+    return out
 
 
 def write(pf: PolyFile, stream) -> None:
@@ -82,9 +141,32 @@ def write(pf: PolyFile, stream) -> None:
 
 
 def read(source, name: str | None = None) -> PolyFile:
-    """Read and check a .poly file (path, '-', bytes or binary stream)."""
+    """Read and check a .poly file (path, '-', bytes or binary stream).
+
+    Records of the plain form (the fields the schema names, of the exact
+    JSON types it asks for) are checked in bulk, polygons of one vertex
+    count at a time; a file with any other line is read line by line
+    through the schema validator, which names the line and field of the
+    first break (or accepts what the bulk check was too strict for).
+    """
     data, path = jsonl.read_bytes(source, name)
     header, lines = jsonl.read_lines(data, path, FORMAT, MAJOR, "poly")
+    was_on = gc.isenabled()
+    gc.disable()                  # many objects made, none garbage: nothing to collect
+    try:
+        polys = _read_plain(data, path)
+        if polys is None:
+            polys = _read_lines(lines, path)
+    finally:
+        if was_on:
+            gc.enable()
+    extra = {k: v for k, v in header.items()
+             if k not in ("format", "version", "units", "meters_per_unit", "provenance")}
+    return PolyFile(header["units"], polys, header["provenance"], extra)
+
+
+def _read_lines(lines, path: str) -> list[Polygon]:
+    """The polygons of the records, each validated by the schema, then checked."""
     polys: list[Polygon] = []
     numbers: list[int] = []
     seen: set[int] = set()
@@ -95,17 +177,117 @@ def read(source, name: str | None = None) -> PolyFile:
         seen.add(r["id"])
         v = np.asarray(r["vertices"], dtype=np.float64)
         n = np.asarray(r["normal"], dtype=np.float64)
-        length = float(np.linalg.norm(n))
-        if not 0.999 < length < 1.001:
-            raise jsonl.FormatError(path, ln.number, "normal",
-                                    f"not a unit vector (length {length:.6g})")
+        _check_normal(n, path, ln.number)
         polys.append(Polygon(r["id"], r["surface"], v, n, r.get("source", {}),
                              r.get("parents")))
         numbers.append(ln.number)
     check_geometry(polys, path, numbers)
-    extra = {k: v for k, v in header.items()
-             if k not in ("format", "version", "units", "meters_per_unit", "provenance")}
-    return PolyFile(header["units"], polys, header["provenance"], extra)
+    return polys
+
+
+def _check_normal(n: np.ndarray, path: str, line: int) -> None:
+    length = float(np.linalg.norm(n))
+    if not 0.999 < length < 1.001:
+        raise jsonl.FormatError(path, line, "normal", f"not a unit vector (length {length:.6g})")
+
+
+_REQUIRED = frozenset(("id", "surface", "vertices", "normal"))
+_FIELDS = _REQUIRED | {"source", "parents"}
+_SOURCE_REQUIRED = frozenset(("handle", "type", "layer"))
+_SOURCE_FIELDS = _SOURCE_REQUIRED | {"path", "block"}
+_NUMBERS = frozenset((int, float))
+
+
+def _plain(records: list) -> bool:
+    """True when the schema accepts every record whatever its numbers,
+    provided each vertex and normal is a list of 3 ints or floats (the
+    caller checks those in bulk): every record a dict of the record's
+    fields, of the exact types the schema asks for; ids distinct."""
+    if set(map(type, records)) != {dict}:
+        return False
+    for keys in set(map(tuple, map(dict.keys, records))):
+        if not _REQUIRED <= set(keys) <= _FIELDS:
+            return False
+    ids = list(map(itemgetter("id"), records))
+    surfaces = list(map(itemgetter("surface"), records))
+    vertices = list(map(itemgetter("vertices"), records))
+    if (set(map(type, ids)) != {int} or min(ids) < 0 or len(set(ids)) != len(ids)
+            or set(map(type, surfaces)) != {str} or not all(surfaces)
+            or set(map(type, vertices)) != {list} or min(map(len, vertices)) < 3
+            or set(map(type, map(itemgetter("normal"), records))) != {list}):
+        return False
+    sources = [r["source"] for r in records if "source" in r]
+    if sources:
+        if set(map(type, sources)) != {dict}:
+            return False
+        for keys in set(map(tuple, map(dict.keys, sources))):
+            if not _SOURCE_REQUIRED <= set(keys) <= _SOURCE_FIELDS:
+                return False
+        if not set(map(type, chain.from_iterable(map(dict.values, sources)))) <= {str}:
+            return False
+    parents = [r["parents"] for r in records if "parents" in r]
+    if parents:
+        if set(map(type, parents)) != {list}:
+            return False
+        every = list(chain.from_iterable(parents))
+        if every and (set(map(type, every)) != {int} or min(every) < 0):
+            return False
+    return True
+
+
+def _read_plain(data: bytes, path: str) -> list[Polygon] | None:
+    """The polygons of a file whose records are all plain (see `_plain`), its
+    vertices parsed and checked for each vertex count at once; None for a
+    file with any other line, left to `_read_lines`."""
+    first = data.find(b"\n")
+    if first < 0:
+        return []
+    raw = data[first + 1:].split(b"\n")
+    if raw and not raw[-1]:
+        raw.pop()
+    loads = orjson.loads
+    try:
+        records = [loads(line) for line in raw]
+    except orjson.JSONDecodeError:
+        return None
+    if not records:
+        return []
+    if not _plain(records):
+        return None
+    by_size: dict[int, list[int]] = {}
+    for i, v in enumerate(map(itemgetter("vertices"), records)):
+        by_size.setdefault(len(v), []).append(i)
+    groups: dict[int, tuple[list[int], np.ndarray, np.ndarray]] = {}
+    views: list = [None] * len(records)
+    for k, index in by_size.items():
+        vertices = [records[i]["vertices"] for i in index]
+        normal = [records[i]["normal"] for i in index]
+        try:
+            kinds = set(map(type, chain.from_iterable(chain.from_iterable(vertices))))
+            kinds.update(map(type, chain.from_iterable(normal)))
+            if not kinds <= _NUMBERS:
+                return None
+            v = np.array(vertices, dtype=np.float64)
+            n = np.array(normal, dtype=np.float64)
+        except (TypeError, ValueError):     # a vertex that is not a list of 3
+            return None
+        if v.shape != (len(index), k, 3) or n.shape != (len(index), 3):
+            return None
+        groups[k] = (index, v, n)
+        for i, row, normal_row in zip(index, v, n):
+            views[i] = (row, normal_row)
+    # Unit normals: any not plainly unit is measured as _read_lines does, in file order
+    doubtful = []
+    for index, _v, n in groups.values():
+        length = np.sqrt((n * n).sum(axis=1))
+        doubtful.extend(index[j] for j in
+                        np.flatnonzero(~((0.9995 < length) & (length < 1.0005))).tolist())
+    for i in sorted(doubtful):
+        _check_normal(views[i][1], path, i + 2)
+    polys = [Polygon(r["id"], r["surface"], row, normal, r.get("source", {}), r.get("parents"))
+             for r, (row, normal) in zip(records, views)]
+    _check_groups(polys, path, None, groups)
+    return polys
 
 
 def check_geometry(polygons: list[Polygon], path: str, lines: list[int] | None = None) -> None:
@@ -121,18 +303,33 @@ def check_geometry(polygons: list[Polygon], path: str, lines: list[int] | None =
       seams by which exporters draw a polygon with a hole do.
     """
     lines = lines or [i + 2 for i in range(len(polygons))]
+    _check_groups(polygons, path, lines, None)
+
+
+def _check_groups(polygons: list[Polygon], path: str, lines: list[int] | None,
+                  groups: dict | None) -> None:
+    """check_geometry's checks; groups: the polygons already stacked by vertex
+    count in the order of each count's first polygon, k -> (their numbers,
+    (m, k, 3) vertices, (m, 3) normals), else they are stacked here.
+    lines None: polygon i is on line i + 2."""
+    def line(i: int) -> int:
+        return lines[i] if lines is not None else i + 2
+
     by_size: dict[int, list[int]] = {}
     for i, p in enumerate(polygons):
         if p.id > MAX_ID:
-            raise jsonl.FormatError(path, lines[i], "id", f"{p.id} exceeds {MAX_ID}")
-        by_size.setdefault(len(p.vertices), []).append(i)
-    for k, index in by_size.items():
-        v = np.stack([polygons[i].vertices for i in index])            # (m, k, 3)
-        stated = np.stack([polygons[i].normal for i in index])
+            raise jsonl.FormatError(path, line(i), "id", f"{p.id} exceeds {MAX_ID}")
+        if groups is None:
+            by_size.setdefault(len(p.vertices), []).append(i)
+    if groups is None:
+        groups = {k: (index, np.stack([polygons[i].vertices for i in index]),
+                      np.stack([polygons[i].normal for i in index]))
+                  for k, index in by_size.items()}
+    for k, (index, v, stated) in groups.items():
         bad = ~np.isfinite(v).all(axis=(1, 2)) | (np.abs(v) > MAX_COORDINATE).any(axis=(1, 2))
         if bad.any():
             i = index[int(np.argmax(bad))]
-            raise jsonl.FormatError(path, lines[i], "vertices", "a coordinate is not finite or "
+            raise jsonl.FormatError(path, line(i), "vertices", "a coordinate is not finite or "
                                     f"exceeds {MAX_COORDINATE:g} in magnitude")
         centred = v - v.mean(axis=1, keepdims=True)
         twice_area = np.cross(centred, np.roll(centred, -1, axis=1)).sum(axis=1)
@@ -141,28 +338,28 @@ def check_geometry(polygons: list[Polygon], path: str, lines: list[int] | None =
         flat = ~(0.5 * length >= MIN_AREA * diameter ** 2) | (diameter == 0)
         if flat.any():
             i = index[int(np.argmax(flat))]
-            raise jsonl.FormatError(path, lines[i], "vertices",
+            raise jsonl.FormatError(path, line(i), "vertices",
                                     "no area: the vertices are collinear or repeated")
         unit = twice_area / length[:, None]
         agree = (unit * stated).sum(axis=1)
         bad = ~(agree >= ALIGNMENT)
         if bad.any():
             i = index[int(np.argmax(bad))]
-            raise jsonl.FormatError(path, lines[i], "normal", "contradicts the vertex order "
+            raise jsonl.FormatError(path, line(i), "normal", "contradicts the vertex order "
                                     f"(angle {np.degrees(np.arccos(np.clip(agree[bad][0], -1, 1))):.0f}"
                                     " degrees from the right-hand rule's)")
         off = np.abs((centred * unit[:, None, :]).sum(axis=2)).max(axis=1)
         bad = off > PLANARITY * diameter
         if bad.any():
             i = index[int(np.argmax(bad))]
-            raise jsonl.FormatError(path, lines[i], "vertices", "not planar: a vertex lies "
+            raise jsonl.FormatError(path, line(i), "vertices", "not planar: a vertex lies "
                                     f"{off[bad][0] / diameter[bad][0]:.3g} of the diameter off "
                                     "the plane")
         if k >= 4:
             crossed = _self_crossing(centred, unit)
             if crossed.any():
                 i = index[int(np.argmax(crossed))]
-                raise jsonl.FormatError(path, lines[i], "vertices",
+                raise jsonl.FormatError(path, line(i), "vertices",
                                         "not simple: two of its edges cross")
 
 

@@ -116,7 +116,7 @@ from __future__ import annotations
 
 from formats import jsonl, poly
 from walklib import cli
-from walklib.dxf import cache as dxfcache, dxfscene
+from walklib.dxf import cache as dxfcache, dxfscene, gcpause
 from walklib.dxf.polygons import dxf_to_poly
 
 PROG = "dxf2poly"
@@ -182,12 +182,14 @@ def _work(args, msgs: cli.Messages):
         except OSError as exc:
             raise cli.StageError(f"{args.map}: cannot read: {exc.strerror}", cli.EXIT_IO) from None
     _check_ranges(args)
-    doc = dxfscene.read_dxf(inp, msgs, args.max_faces, args.arc_angle,
-                            dxfcache.folder())
-    pf, entity_types = dxf_to_poly(doc, inp.name, args.units, msgs, args.arc_angle,
-                                   args.planarity, args.merge_tolerance, scmap)
-    pf.provenance = [cli.provenance_entry(PROG, args.argv, [inp])]
-    data = poly.dumps(pf)
+    # The drawing and the polygons live to the end: no cycles worth collecting
+    with gcpause.paused():
+        doc = dxfscene.read_dxf(inp, msgs, args.max_faces, args.arc_angle,
+                                dxfcache.folder())
+        pf, entity_types = dxf_to_poly(doc, inp.name, args.units, msgs, args.arc_angle,
+                                       args.planarity, args.merge_tolerance, scmap)
+        pf.provenance = [cli.provenance_entry(PROG, args.argv, [inp])]
+        data = poly.dumps(pf)
     _summarise(pf, entity_types, msgs)
     cli.write_output(args.output, data)
 

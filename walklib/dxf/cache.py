@@ -2,7 +2,8 @@
 
 dxf2poly, dxf2sc, dxf2circuit and dxf2template each read the same DXF; the
 first to parse it keeps the drawing ezdxf made (pickled, with the
-warnings its reading counted) in the cache folder, under a name made from
+warnings its reading counted and what it expands to at the arc angle
+that program used) in the cache folder, under a name made from
 the SHA-256 of the file's bytes, and the others load it from there instead
 of parsing again. The programs stay separate and write the same bytes as
 without the cache.
@@ -29,7 +30,7 @@ import tempfile
 
 ENV = "WALK_CACHE"
 KEEP = 32            # entries kept in the folder, the most recently written
-VERSION = 1          # of what an entry holds
+VERSION = 2          # of what an entry holds
 
 
 def folder() -> str | None:
@@ -64,6 +65,14 @@ def _private(path: str) -> bool:
 
 def load(folder: str | None, sha256: str):
     """(drawing, warnings counted while reading it) from the cache, or None."""
+    hit = load_sized(folder, sha256)
+    return None if hit is None else hit[:2]
+
+
+def load_sized(folder: str | None, sha256: str):
+    """(drawing, warnings counted while reading it, sizes) from the cache, or
+    None; sizes: what the drawing expands to, by arc angle, as the program
+    that stored it measured (walklib.dxf.dxfscene.read_dxf)."""
     if folder is None:
         return None
     path = _entry(folder, sha256)
@@ -71,17 +80,19 @@ def load(folder: str | None, sha256: str):
         return None
     try:
         with open(path, "rb") as f:
-            stamp, digest, counts, doc = pickle.load(f)
+            stamp, digest, counts, doc, sizes = pickle.load(f)
     except Exception:     # cut short, another version, too deep: parse afresh
         return None
-    if stamp != _stamp() or digest != sha256:
+    if stamp != _stamp() or digest != sha256 or type(sizes) is not dict:
         return None
-    return doc, counts
+    return doc, counts, sizes
 
 
-def store(folder: str | None, sha256: str, doc, counts: dict[str, int]) -> None:
-    """Keep a drawing for the next program; a cache that cannot be written
-    is no error (the drawing is parsed again next time)."""
+def store(folder: str | None, sha256: str, doc, counts: dict[str, int],
+          sizes: dict | None = None) -> None:
+    """Keep a drawing (with its sizes, see load_sized) for the next program;
+    a cache that cannot be written is no error (the drawing is parsed again
+    next time)."""
     if folder is None:
         return
     tmp = None
@@ -91,7 +102,8 @@ def store(folder: str | None, sha256: str, doc, counts: dict[str, int]) -> None:
             return
         fd, tmp = tempfile.mkstemp(prefix=".", suffix=".tmp", dir=folder)
         with os.fdopen(fd, "wb") as f:
-            pickle.dump((_stamp(), sha256, counts, doc), f, protocol=pickle.HIGHEST_PROTOCOL)
+            pickle.dump((_stamp(), sha256, counts, doc, dict(sizes or {})), f,
+                        protocol=pickle.HIGHEST_PROTOCOL)
         os.replace(tmp, _entry(folder, sha256))
         tmp = None
         _prune(folder)

@@ -34,7 +34,7 @@ from typing import Iterable, Iterator, NamedTuple
 import numpy as np
 
 from walklib import cli
-from walklib.dxf import cache as dxfcache
+from walklib.dxf import cache as dxfcache, gcpause
 from formats.surfaces import ACI_BYBLOCK, ACI_BYLAYER, Colour, surface_name
 
 # $INSUNITS codes -> the unit names of formats/jsonl.UNITS_M
@@ -68,8 +68,9 @@ MAX_FACES_OPT = cli.Opt(
     help="Refuse (exit 1, naming the model-space entity that expands most) a drawing "
          "whose blocks and arrays expand to more than N faces or N insert placements, "
          "counted before anything is made (a curve with thickness counts its segments at "
-         "the arc angle). dxf2poly needs about 2.3 kB of memory and 40 microseconds a "
-         "face: the default takes some 23 GB and 7 minutes.")
+         "the arc angle). dxf2poly needs about 2.5 kB of memory and 30 microseconds of "
+         "CPU a face, reading the DXF included: the default takes some 25 GB and 5 "
+         "minutes.")
 
 
 def open_dxf(path: str, msgs=None, max_faces: int = MAX_FACES, arc_angle: float = ARC_ANGLE,
@@ -92,21 +93,31 @@ def read_dxf(inp: cli.Input, msgs=None, max_faces: int = MAX_FACES,
     sized (check_expansion, curves cut at `arc_angle` degrees) before any
     stage expands it. cache: the parse cache's folder (walklib.dxf.cache),
     where a drawing parsed before is taken from, with the warnings its
-    reading counted, and a drawing parsed now is kept; None parses.
+    reading counted (and its size, when it was sized at this arc angle),
+    and a drawing parsed now is kept; None parses.
     """
-    hit = dxfcache.load(cache, inp.sha256)
-    if hit is not None:
-        doc, counts = hit
-        if msgs is not None:
-            for what, n in counts.items():
-                msgs.count(what, n)
-    else:
-        before = dict(msgs.warnings) if msgs is not None else {}
-        doc = _load(inp, msgs)
-        counts = {k: n - before.get(k, 0) for k, n in (msgs.warnings if msgs else {}).items()
-                  if n != before.get(k, 0)}
-        dxfcache.store(cache, inp.sha256, doc, counts)
-    check_expansion(doc, inp.name, max_faces, math.radians(arc_angle))
+    arc = math.radians(arc_angle)
+    with gcpause.paused():      # the drawing's objects all live on: nothing to collect
+        hit = dxfcache.load_sized(cache, inp.sha256)
+        if hit is not None:
+            doc, counts, sizes = hit
+            if msgs is not None:
+                for what, n in counts.items():
+                    msgs.count(what, n)
+            summary = sizes.get(arc) or _summary(doc, arc)
+        else:
+            before = dict(msgs.warnings) if msgs is not None else {}
+            doc = _load(inp, msgs)
+            counts = {k: n - before.get(k, 0) for k, n in (msgs.warnings if msgs else {}).items()
+                      if n != before.get(k, 0)}
+            # The entry keeps the drawing's size at this arc angle, for the next program
+            summary = None
+            try:
+                summary = _summary(doc, arc)
+            finally:
+                dxfcache.store(cache, inp.sha256, doc, counts,
+                               {} if summary is None else {arc: summary})
+        _refuse_beyond(summary, inp.name, max_faces)
     return doc
 
 
@@ -206,7 +217,8 @@ class InsertContext:
     @cached_property
     def mirrored(self) -> bool:
         """True when the placement reverses orientation (det < 0)."""
-        return bool(np.linalg.det(self.world_from_block[:3, :3]) < 0.0)
+        (a, b, c), (d, e, f), (g, h, i) = self.world_from_block[:3, :3].tolist()
+        return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) < 0.0
 
 
 class Styles:
@@ -277,18 +289,41 @@ def _cell_count(insert) -> tuple[int, int] | None:
     return counts[0], counts[1]
 
 
-def _insert_cells(insert, parent: InsertContext | None, styles: Styles) -> Iterator[InsertContext]:
-    """One context per placement of an INSERT (rows x columns for MINSERT)."""
-    parent_from_block = np.array(list(insert.matrix44()), dtype=np.float64).reshape(4, 4)
-    world_from_parent = parent.world_from_block if parent is not None else np.eye(4)
-    layer = styles.layer(insert, parent)
-    colour = styles.colour(insert, parent, layer)
-    attribs = _attribs(insert)
-    base = insert.dxf.handle or "?"
+_IDENTITY = np.eye(4)
+_IDENTITY.flags.writeable = False
+
+
+def _insert_cells(insert, parent: InsertContext | None, styles: Styles,
+                  placed: dict | None = None) -> Iterator[InsertContext]:
+    """One context per placement of an INSERT (rows x columns for MINSERT).
+
+    placed : where what depends on the INSERT alone (its matrix, attributes,
+    handle and counts), and its layer and colour for each parent layer and
+    colour, are kept for its next placement, by id (a block's inserts are
+    placed once per placement of the block).
+    """
+    local = placed.get(id(insert)) if placed is not None else None
+    if local is None:
+        local = (np.array(list(insert.matrix44()), dtype=np.float64).reshape(4, 4),
+                 _attribs(insert), insert.dxf.handle or "?", insert.dxf.name,
+                 _cell_count(insert) or (0, 0))
+        if placed is not None:
+            placed[id(insert)] = local
+    parent_from_block, attribs, base, block_name, (rows, cols) = local
+    world_from_parent = parent.world_from_block if parent is not None else _IDENTITY
+    # The insert's layer and colour depend on the parent's alone
+    inherited = ((id(insert), parent.layer, parent.colour) if parent is not None
+                 else (id(insert),))
+    style = placed.get(inherited) if placed is not None else None
+    if style is None:
+        layer = styles.layer(insert, parent)
+        style = (layer, styles.colour(insert, parent, layer))
+        if placed is not None:
+            placed[inherited] = style
+    layer, colour = style
     prefix = parent.path + "/" if parent is not None else ""
-    rows, cols = _cell_count(insert) or (0, 0)
     if rows == 1 and cols == 1:
-        yield InsertContext(prefix + base, base, insert.dxf.name, layer, colour,
+        yield InsertContext(prefix + base, base, block_name, layer, colour,
                             parent_from_block @ world_from_parent, attribs, parent)
         return
     # Place each MINSERT cell: its grid offset is in the insert's OCS, rotated, unscaled
@@ -351,32 +386,84 @@ def walk(doc, msgs=None, top: Iterable | None = None
     own stack (one suspended iterator per level), so depth costs no
     recursion. `top` replaces model space (to wrap it in a progress bar).
     """
+    for item, ctx, cell in walk_runs(doc, msgs, top):
+        if cell is not None:
+            yield item, ctx, cell
+        else:
+            for entity in item:
+                yield entity, ctx, None
+
+
+def walk_runs(doc, msgs=None, top: Iterable | None = None
+              ) -> Iterator[tuple[object, InsertContext | None, InsertContext | None]]:
+    """`walk`, with the entities between two INSERTs of a block together.
+
+    Yields (entities, ctx, None) for a tuple of consecutive non-INSERT
+    entities placed by ctx (one at a time in model space), the same tuple
+    object for every placement of the block, and (insert, parent, cell)
+    as `walk` does.
+    """
     styles = Styles(doc)
     blocks = doc.blocks
+    # A block is walked once per placement: its entities (runs of them
+    # between INSERTs, and the INSERTs) and its inserts' own parts are
+    # listed the first time
+    listed: dict[int, list] = {}
+    placed: dict[int, tuple] = {}
+    targets: dict[int, tuple] = {}      # INSERT -> (block key, block, counts sound, entities)
 
     def layout(entities, parent: InsertContext | None, names: tuple[str, ...]):
-        """One layout's items (entity, parent, cell, the cell's block to walk next)."""
-        for entity in entities:
-            if entity.dxftype() != "INSERT":
-                yield entity, parent, None, None
+        """One layout's items (entities or insert, parent, cell, the cell's block to walk next)."""
+        for is_insert, item in entities:
+            if not is_insert:
+                yield item, parent, None, None
                 continue
-            name = entity.dxf.get("name", "")
-            block = blocks.get(name)
+            entity = item
+            target = targets.get(id(entity))
+            if target is None:
+                name = entity.dxf.get("name", "")
+                block = blocks.get(name)
+                target = targets[id(entity)] = (
+                    name.lower(), block, _cell_count(entity) is not None,
+                    None if block is None else _listed(block))
+            key, block, counted, below = target
             if block is None:
                 if msgs is not None:
                     msgs.count("INSERT of a missing block (skipped)")
                 continue
-            if _cell_count(entity) is None:
+            if not counted:
                 if msgs is not None:
                     msgs.count("MINSERT with a row or column count that is not a positive "
                                "whole number (skipped)")
                 continue
-            _check_nesting(entity, names, name.lower())
-            inner = names + (name.lower(),)
-            for cell in _insert_cells(entity, parent, styles):
-                yield entity, parent, cell, (block, cell, inner)
+            _check_nesting(entity, names, key)
+            inner = names + (key,)
+            for cell in _insert_cells(entity, parent, styles, placed):
+                yield entity, parent, cell, (below, cell, inner)
 
-    stack = [layout(doc.modelspace() if top is None else top, None, ())]
+    def _listed(block) -> list:
+        """(True, insert) or (False, a tuple of the entities up to the next insert)."""
+        got = listed.get(id(block))
+        if got is None:
+            got, run = [], []
+            for e in block:
+                if e.dxftype() == "INSERT":
+                    if run:
+                        got.append((False, tuple(run)))
+                        run = []
+                    got.append((True, e))
+                else:
+                    run.append(e)
+            if run:
+                got.append((False, tuple(run)))
+            listed[id(block)] = got
+        return got
+
+    def marked(entities):
+        for e in entities:
+            yield (True, e) if e.dxftype() == "INSERT" else (False, (e,))
+
+    stack = [layout(marked(doc.modelspace() if top is None else top), None, ())]
     while stack:
         item = next(stack[-1], None)
         if item is None:
@@ -548,16 +635,34 @@ def check_expansion(doc, name: str, max_faces: int, arc_angle: float) -> None:
     (its handle, block and layer) and its size. `arc_angle` in radians,
     as entity_faces takes it.
     """
+    _refuse_beyond(_summary(doc, arc_angle), name, max_faces)
+
+
+def _summary(doc, arc_angle: float) -> tuple:
+    """(faces, placements, the largest model-space part named, its faces,
+    its placements): the drawing's expansion as check_expansion reads it,
+    in plain values (the parse cache keeps it with the drawing)."""
     total, (entity, part) = expansion(doc, arc_angle)
-    if max(total) <= max_faces:
+    what = None
+    if entity is not None:
+        what = f"{entity.dxftype()} handle {entity.dxf.handle}"
+        if entity.dxftype() == "INSERT":
+            what += f" block {entity.dxf.get('name', '')!r}"
+        # An unknown entity type keeps its layer in raw tags
+        layer = (entity.dxf.get("layer", "0") if entity.dxf.is_supported("layer")
+                 else _raw_layer(entity))
+        what += f" layer {layer}"
+    return (int(total.faces), int(total.placements), what, int(part.faces),
+            int(part.placements))
+
+
+def _refuse_beyond(summary: tuple, name: str, max_faces: int) -> None:
+    faces, placements, what, part_faces, part_placements = summary
+    if max(faces, placements) <= max_faces:
         return
-    what = f"{entity.dxftype()} handle {entity.dxf.handle}"
-    if entity.dxftype() == "INSERT":
-        what += f" block {entity.dxf.get('name', '')!r}"
-    what += f" layer {entity.dxf.get('layer', '0')}"
-    raise cli.StageError(f"{name}: the drawing expands to {_sized(total)}, more than "
-                         f"--max-faces {_amount(max_faces)}; the largest part is {what}, "
-                         f"{_sized(part)}")
+    raise cli.StageError(f"{name}: the drawing expands to {_sized(Size(faces, placements))}, "
+                         f"more than --max-faces {_amount(max_faces)}; the largest part is "
+                         f"{what}, {_sized(Size(part_faces, part_placements))}")
 
 
 def walk_inserts(doc, msgs=None) -> Iterator[InsertContext]:
@@ -828,5 +933,5 @@ def entity_faces(entity, arc_angle: float) -> list[np.ndarray]:
 
 __all__ = ["open_dxf", "read_dxf", "units_of", "check_expansion", "expansion", "face_estimate",
            "Size", "face_limit", "MAX_FACES_OPT", "MAX_FACES", "MAX_DEPTH", "ARC_ANGLE", "InsertContext",
-           "Styles", "walk", "walk_inserts", "walk_entities", "entity_faces", "FlatEntity", "BadEntity", "FACE_TYPES",
+           "Styles", "walk", "walk_runs", "walk_inserts", "walk_entities", "entity_faces", "FlatEntity", "BadEntity", "FACE_TYPES",
            "CURVE_TYPES", "NOT_GEOMETRY", "INSUNITS_NAMES"]

@@ -19,10 +19,11 @@ Planar simple polygons, concave ones included, are kept whole with their
 original vertices. `tol` is a length in model units (dxf2poly derives it
 from the model's extent); `diameter` is a face's bounding-box diagonal.
 
-`clean_face` is the plain reference for one face; `clean_faces` does the
-same for many, with the common cases (sound convex planar faces of any
-size, sound non-planar quads) decided in numpy per face size and the rest
-passed to `clean_face`.
+`clean_face` is the plain reference for one face; `clean_face_groups` does
+the same for many faces held by vertex count ((m, k, 3) arrays, as dxf2poly
+holds them), with the common cases (sound convex planar faces of any size,
+sound non-planar quads) decided in numpy per face size and the rest passed
+to `clean_face`; `clean_faces` takes and gives lists of faces.
 """
 from __future__ import annotations
 
@@ -247,45 +248,119 @@ def _batch_split_quads(v: np.ndarray, tol: float, diameter: np.ndarray):
             polygon_areas(second) > tol * diameter)
 
 
-def clean_faces(faces: list[np.ndarray], tol: float, planarity: float
-                ) -> tuple[list[list[np.ndarray]], dict[str, int]]:
-    """`clean_face` for each face; returns the pieces per face and counts by kind.
+class Pieces:
+    """Polygons of many sizes held as one (m, k, 3) array per vertex count k.
+
+    groups : k -> (face, part, vertices): for each row, the number of the
+    raw face it comes from and its place among that face's pieces, rows in
+    (face, part) order. `order` is every piece's place in the whole
+    (face, part) order, per group.
+    """
+
+    def __init__(self, groups: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]]):
+        self.groups = groups
+        self.count = sum(len(g[0]) for g in groups.values())
+        keys = [g[0].astype(np.int64) for g in groups.values()]
+        parts = [g[1].astype(np.int64) for g in groups.values()]
+        if self.count:
+            key = np.concatenate(keys) * (int(np.concatenate(parts).max()) + 1) \
+                + np.concatenate(parts)
+            rank = np.empty(self.count, dtype=np.int64)
+            rank[np.argsort(key, kind="stable")] = np.arange(self.count)
+        else:
+            rank = np.zeros(0, dtype=np.int64)
+        self.order: dict[int, np.ndarray] = {}
+        start = 0
+        for k, g in groups.items():
+            self.order[k] = rank[start:start + len(g[0])]
+            start += len(g[0])
+
+    def faces(self) -> list[list[np.ndarray]]:
+        """The pieces of each face (faces numbered 0 to the largest seen)."""
+        n = 1 + max((int(g[0].max()) for g in self.groups.values() if len(g[0])), default=-1)
+        out: list[list] = [[] for _ in range(n)]
+        every = [t for face, part, v in self.groups.values()
+                 for t in zip(face.tolist(), part.tolist(), v)]
+        for f, _p, piece in sorted(every, key=lambda t: (t[0], t[1])):
+            out[f].append(piece)
+        return out
+
+
+def clean_face_groups(groups: dict[int, tuple[np.ndarray, np.ndarray]], tol: float,
+                      planarity: float) -> tuple[Pieces, dict[str, int]]:
+    """`clean_face` for faces held by vertex count: k -> (face numbers, (m, k, 3)).
 
     Faces of one size are decided together in numpy: sound planar convex
     faces are kept as they are and sound non-planar quads split in bulk;
     only the rest (repeated or collinear vertices, concave or
     self-intersecting outlines, non-planar n-gons) go through `clean_face`.
+    Returns the pieces (a face's in the order clean_face gives them) and
+    the counts by kind.
     """
-    pieces: list[list[np.ndarray] | None] = [None] * len(faces)
     counts: dict[str, int] = {}
-    by_size: dict[int, list[int]] = {}
-    for i, f in enumerate(faces):
-        by_size.setdefault(len(f), []).append(i)
-    for k, index in by_size.items():
-        if k < 3:
-            continue
-        stack = np.stack([faces[i] for i in index])
-        keep, warped, diameter = _batch_measures(stack, tol, planarity)
-        # Keep sound planar convex faces whole
-        for i in np.asarray(index)[keep]:
-            pieces[i] = [faces[i]]
-        if k != 4:
-            continue
-        # Split sound non-planar quads along the flatter diagonal
-        split = np.flatnonzero(warped)
-        if len(split):
-            first, second, keep1, keep2 = _batch_split_quads(stack[split], tol, diameter[split])
-            for j, s in enumerate(split):
-                pieces[index[s]] = ([first[j]] if keep1[j] else []) + \
-                    ([second[j]] if keep2[j] else [])
-            counts[NON_PLANAR] = counts.get(NON_PLANAR, 0) + len(split)
-    for i, f in enumerate(faces):
-        if pieces[i] is None:
-            pieces[i], kinds = clean_face(f, tol, planarity)
+    parts: dict[int, tuple[list, list, list]] = {}
+
+    def add(k, face, part, v):
+        g = parts.setdefault(k, ([], [], []))
+        g[0].append(face)
+        g[1].append(part)
+        g[2].append(v)
+
+    for k, (index, v) in groups.items():
+        index = np.asarray(index, dtype=np.int64)
+        done = np.zeros(len(index), dtype=bool)
+        if k >= 3 and len(index):
+            keep, warped, diameter = _batch_measures(v, tol, planarity)
+            # Keep sound planar convex faces whole
+            add(k, index[keep], np.zeros(int(keep.sum()), dtype=np.int64), v[keep])
+            done |= keep
+            # Split sound non-planar quads along the flatter diagonal
+            split = np.flatnonzero(warped) if k == 4 else np.zeros(0, dtype=np.int64)
+            if len(split):
+                first, second, keep1, keep2 = _batch_split_quads(v[split], tol, diameter[split])
+                add(3, index[split][keep1], np.zeros(int(keep1.sum()), dtype=np.int64),
+                    first[keep1])
+                add(3, index[split][keep2], keep1[keep2].astype(np.int64), second[keep2])
+                counts[NON_PLANAR] = counts.get(NON_PLANAR, 0) + len(split)
+                done[split] = True
+        rest_face, rest_part, rest = [], [], []
+        for j in np.flatnonzero(~done).tolist():
+            pieces, kinds = clean_face(v[j], tol, planarity)
             for kind in kinds:
                 if kind != KEPT:
                     counts[kind] = counts.get(kind, 0) + 1
-    return pieces, counts  # type: ignore[return-value]
+            rest_face.extend([int(index[j])] * len(pieces))
+            rest_part.extend(range(len(pieces)))
+            rest.extend(pieces)
+        for f, p, piece in zip(rest_face, rest_part, rest):
+            add(len(piece), np.array([f], dtype=np.int64), np.array([p], dtype=np.int64),
+                np.asarray(piece, dtype=np.float64)[None])
+    out: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+    for k in sorted(parts):
+        face = np.concatenate(parts[k][0])
+        part = np.concatenate(parts[k][1])
+        v = np.concatenate(parts[k][2]) if parts[k][2] else np.zeros((0, k, 3))
+        order = np.lexsort((part, face))
+        out[k] = (face[order], part[order], v[order])
+    return Pieces(out), counts
+
+
+def clean_faces(faces: list[np.ndarray], tol: float, planarity: float
+                ) -> tuple[list[list[np.ndarray]], dict[str, int]]:
+    """`clean_face` for each face; returns the pieces per face and counts by kind.
+
+    The faces are grouped by vertex count and cleaned by `clean_face_groups`.
+    """
+    by_size: dict[int, list[int]] = {}
+    for i, f in enumerate(faces):
+        by_size.setdefault(len(f), []).append(i)
+    groups = {k: (np.asarray(index, dtype=np.int64),
+                  np.stack([faces[i] for i in index]).astype(np.float64))
+              for k, index in by_size.items()}
+    pieces, counts = clean_face_groups(groups, tol, planarity)
+    out = pieces.faces()
+    out.extend([] for _ in range(len(faces) - len(out)))
+    return out, counts
 
 
 def unit_normals(polygons: list[np.ndarray]) -> list[np.ndarray | None]:

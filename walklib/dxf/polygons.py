@@ -7,6 +7,14 @@ mapping rules) and cleaned into planar simple polygons
 order. A drawing with no 3D geometry (a 2D plan) is refused. Units come
 from the caller, else from $INSUNITS, else from the geometry
 (walklib.dxf.units).
+
+The walk is the only part that goes entity by entity: it notes, for each
+entity placement, which of the raw faces (each block's made once, in
+block coordinates) it places with which insert's matrix. Everything after
+it works on arrays, the faces of one vertex count at a time: placing them
+(by the same products as one face at a time, so the numbers do not
+change), checking their coordinates, cleaning, dropping duplicates,
+measuring the units and writing.
 """
 from __future__ import annotations
 
@@ -18,7 +26,8 @@ import numpy as np
 from formats import poly
 from walklib import cli
 from walklib.dxf import dxfscene, units as drawing_units
-from walklib.dxf.faces import clean_faces, unit_normals
+from walklib.dxf.faces import Pieces, clean_face_groups
+from walklib.geom.polygon import newell_normals
 
 
 
@@ -35,6 +44,11 @@ class _Notes:
         self.counts[kind] += 1
         if detail and self.counts[kind] <= self.SHOWN:
             self.msgs.warn(detail)
+
+# What an entity that makes no face is, besides the error converting it
+NOT_GEOMETRY = "not geometry"
+UNKNOWN = "unknown entity type"
+
 
 def _describe(entity, layer: str) -> str:
     return f"{entity.dxftype()} handle {entity.dxf.handle} layer {layer}"
@@ -54,85 +68,101 @@ def dxf_to_poly(doc, name: str, units: str | None, msgs: cli.Messages,
     styles = dxfscene.Styles(doc)
     entity_types: Counter = Counter()
     flat: Counter = Counter()
-    raw_faces: list[np.ndarray] = []
-    owners: list[int] = []          # raw face -> index into sources
-    sources: list[tuple[dict, str, object]] = []   # (source, surface, entity)
+    # Raw faces, in the coordinates of the entity's block (world ones in
+    # model space), each array once however often its block is placed
+    templates: list[np.ndarray] = []
+    placed_first: list[int] = []    # per entity placement: its first face in templates,
+    placed_count: list[int] = []    # how many faces it has,
+    placed_at: list[int] = []       # and its insert placement (-1: model space)
+    placements: list[tuple] = []    # each insert placement: (matrix, whether it mirrors)
+    sources: list[tuple[dict, str, object]] = []    # per entity placement: (source, surface, entity)
     surface_of: dict[tuple, str] = {}               # (layer, block, colour) -> surface
     arc = math.radians(arc_angle)
     top = list(doc.modelspace())
     # A block's entities are met once per placement: their faces (in block
-    # coordinates, or the error converting them), layer and colour, which
-    # depend only on the placement's layer and colour, are worked out once
+    # coordinates, or the error converting them) are worked out once, and
+    # their layer, colour and surface, which depend only on the placement's
+    # layer, colour and block name, once for each of those
     block_faces: dict[int, tuple] = {}
-    block_layer: dict[tuple, str] = {}
-    block_colour: dict[tuple, object] = {}
+    block_run: dict[tuple, list] = {}
+    last_ctx, at_ctx = None, -1
 
-    # Walk the drawing and collect the raw faces of each entity in world space
-    for entity, ctx, cell in dxfscene.walk(doc, msgs, msgs.progress(top, len(top), "entities")):
+    def described(entity, ctx) -> tuple:
+        """What an entity placed by ctx makes: (kind, layer, what, handle,
+        surface, first, count), what being None (faces first..first+count),
+        NOT_GEOMETRY, UNKNOWN or the exception that converting it raised."""
         kind = entity.dxftype()
-        entity_types[kind] += 1
-        if cell is not None:
-            continue
-        if ctx is None:
-            layer = styles.layer(entity, None)
-        else:
-            at = (id(entity), ctx.layer)
-            layer = block_layer.get(at)
-            if layer is None:
-                layer = block_layer[at] = styles.layer(entity, ctx)
+        layer = styles.layer(entity, ctx)
         if kind in dxfscene.NOT_GEOMETRY:
-            notes.add(f"{kind} skipped (not geometry)")
-            continue
+            return kind, layer, NOT_GEOMETRY, None, None, 0, 0
         if kind not in dxfscene.FACE_TYPES and kind not in dxfscene.CURVE_TYPES:
-            notes.add(f"{kind} skipped (unknown entity type)",
-                      f"{_describe(entity, layer)}: unknown entity type, skipped")
-            continue
+            return kind, layer, UNKNOWN, None, None, 0, 0
         if ctx is None:
-            faces, failure = _faces_of(entity, arc)
+            first, count, failure = _templates_of(entity, arc, templates)
         else:
             got = block_faces.get(id(entity))
             if got is None:
-                got = block_faces[id(entity)] = _faces_of(entity, arc)
-            faces, failure = got
+                got = block_faces[id(entity)] = _templates_of(entity, arc, templates)
+            first, count, failure = got
         if failure is not None:
-            if isinstance(failure, dxfscene.FlatEntity):
-                flat[kind] += 1
-            elif isinstance(failure, dxfscene.BadEntity):
-                notes.add(f"{kind} not converted", f"{_describe(entity, layer)}: {failure}")
-            else:
-                notes.add(f"{kind} not converted",
-                          f"{_describe(entity, layer)}: broken entity ({failure})")
-            continue
+            return kind, layer, failure, None, None, 0, 0
         # Name the surface from the layer, colour and block (and the mapping rules)
-        if ctx is None:
-            colour = styles.colour(entity, None, layer)
-        else:
-            at = (id(entity), ctx.colour, layer)
-            colour = block_colour.get(at)
-            if colour is None:
-                colour = block_colour[at] = styles.colour(entity, ctx, layer)
+        colour = styles.colour(entity, ctx, layer)
         key = (layer, ctx.block if ctx else None, colour)
         surface = surface_of.get(key)
         if surface is None:
             if scmap is not None:
                 surface = scmap.surface_for(layer, key[1], colour)
             surface = surface_of[key] = surface or styles.surface(layer, colour)
-        source = {"handle": entity.dxf.handle or "", "type": kind, "layer": layer}
-        if ctx is not None:
-            source["path"] = ctx.path
-            source["block"] = ctx.block
-        sources.append((source, surface, entity))
-        if ctx is not None:
-            world_from_block = ctx.world_from_block
-            mirrored = ctx.mirrored
-            faces = [f @ world_from_block[:3, :3] + world_from_block[3, :3] for f in faces]
-            if mirrored:
-                faces = [f[::-1] for f in faces]
-        raw_faces.extend(faces)
-        owners.extend([len(sources) - 1] * len(faces))
+        return kind, layer, None, entity.dxf.handle or "", surface, first, count
+
+    # Walk the drawing and collect the raw faces of each entity placement
+    for item, ctx, cell in dxfscene.walk_runs(doc, msgs,
+                                              msgs.progress(top, len(top), "entities")):
+        if cell is not None:
+            entity_types[item.dxftype()] += 1
+            continue
+        if ctx is None:
+            run = [described(entity, None) for entity in item]
+            last_ctx, at_ctx = None, -1
+        else:
+            # A block's run of entities is described once per layer, colour and name
+            at = (id(item), ctx.layer, ctx.colour, ctx.block)
+            run = block_run.get(at)
+            if run is None:
+                run = block_run[at] = [described(entity, ctx) for entity in item]
+            if ctx is not last_ctx:
+                last_ctx, at_ctx = ctx, len(placements)
+                placements.append((ctx.world_from_block, ctx.mirrored))
+            path, block = ctx.path, ctx.block
+        for entity, (kind, layer, what, handle, surface, first, count) in zip(item, run):
+            entity_types[kind] += 1
+            if what is not None:
+                if what is NOT_GEOMETRY:
+                    notes.add(f"{kind} skipped (not geometry)")
+                elif what is UNKNOWN:
+                    notes.add(f"{kind} skipped (unknown entity type)",
+                              f"{_describe(entity, layer)}: unknown entity type, skipped")
+                elif isinstance(what, dxfscene.FlatEntity):
+                    flat[kind] += 1
+                elif isinstance(what, dxfscene.BadEntity):
+                    notes.add(f"{kind} not converted", f"{_describe(entity, layer)}: {what}")
+                else:
+                    notes.add(f"{kind} not converted",
+                              f"{_describe(entity, layer)}: broken entity ({what})")
+                continue
+            if ctx is None:
+                source = {"handle": handle, "type": kind, "layer": layer}
+            else:
+                source = {"handle": handle, "type": kind, "layer": layer, "path": path,
+                          "block": block}
+            sources.append((source, surface, entity))
+            placed_first.append(first)
+            placed_count.append(count)
+            placed_at.append(at_ctx)
 
     # Refuse drawings without 3D geometry
-    if not raw_faces:
+    if not sum(placed_count):
         if flat:
             lines = ", ".join(f"{n} {k}" for k, n in sorted(flat.items()))
             raise cli.StageError(
@@ -141,13 +171,20 @@ def dxf_to_poly(doc, name: str, units: str | None, msgs: cli.Messages,
         raise cli.StageError(f"{name}: no 3D geometry (no entity in the drawing makes a face)",
                              cli.EXIT_NO_3D)
 
+    # Every raw face in the world, by vertex count: k -> (face numbers, (m, k, 3))
+    owners, groups = _placed_faces(templates, placed_first, placed_count, placed_at,
+                                   placements)
+
     # Reject coordinates that are not finite or beyond any building's size
-    sizes = np.array([len(f) for f in raw_faces])
-    everything = np.concatenate(raw_faces)
-    bad = ~np.isfinite(everything).all(axis=1) | (np.abs(everything) > poly.MAX_COORDINATE).any(axis=1)
-    if bad.any():
-        face = int(np.searchsorted(np.cumsum(sizes), int(np.argmax(bad)), side="right"))
-        value = everything[int(np.argmax(bad))]
+    worst = None
+    for index, v in groups.values():
+        bad = ~np.isfinite(v).all(axis=2) | (np.abs(v) > poly.MAX_COORDINATE).any(axis=2)
+        faces_bad = np.flatnonzero(bad.any(axis=1))
+        if len(faces_bad) and (worst is None or index[faces_bad[0]] < worst[0]):
+            row = int(faces_bad[0])
+            worst = (int(index[row]), v[row][int(np.argmax(bad[row]))])
+    if worst is not None:
+        face, value = worst
         source = sources[owners[face]][0]
         raise cli.StageError(f"{name}: {_describe(sources[owners[face]][2], source['layer'])}: "
                              "coordinate "
@@ -155,35 +192,46 @@ def dxf_to_poly(doc, name: str, units: str | None, msgs: cli.Messages,
                              f"or exceeds {poly.MAX_COORDINATE:g} in magnitude")
 
     # Clean the faces into planar simple polygons
-    diagonal = float(np.linalg.norm(everything.max(axis=0) - everything.min(axis=0)))
+    low = np.min([v.min(axis=(0, 1)) for _, v in groups.values() if v.size], axis=0)
+    high = np.max([v.max(axis=(0, 1)) for _, v in groups.values() if v.size], axis=0)
+    diagonal = float(np.linalg.norm(high - low))
     tol = merge_tolerance * diagonal
-    pieces, counts = clean_faces(raw_faces, tol, planarity)
+    pieces, counts = clean_face_groups(groups, tol, planarity)
 
     # Drop duplicates and write polygons in walk order
-    flat_pieces = [(i, piece) for i, face_pieces in enumerate(pieces) for piece in face_pieces]
-    normals, forward_keys, backward_keys = _normals_and_cycle_keys(
-        [piece for _, piece in flat_pieces], everything.min(axis=0), tol if tol > 0 else 1.0)
-    seen: set[bytes] = set()
-    polygons: list[poly.Polygon] = []
-    for (face_index, piece), normal, forward, backward in zip(
-            flat_pieces, normals, forward_keys, backward_keys):
-        source, surface, _ = sources[owners[face_index]]
-        if normal is None:
-            counts["zero-area faces dropped"] = counts.get("zero-area faces dropped", 0) + 1
-            continue
-        if forward in seen:
-            counts["duplicate faces dropped"] = counts.get("duplicate faces dropped", 0) + 1
-            continue
-        if backward in seen:
-            counts["back-to-back faces kept"] = counts.get("back-to-back faces kept", 0) + 1
-        seen.add(forward)
-        polygons.append(poly.Polygon(len(polygons), surface, piece, normal, source))
+    kept = _kept_pieces(pieces, low, tol if tol > 0 else 1.0, counts)
+    # The kept pieces of every size, in one list each, then in walk order
+    places, rows, units_rows, owner_list, twice_list = [], [], [], [], []
+    for k, (face, _part, v) in pieces.groups.items():
+        keep, unit, twice = kept[k]
+        places.append(pieces.order[k][keep])
+        rows.extend(v[keep])
+        units_rows.extend(unit[keep])
+        owner_list.append(owners[face[keep]])
+        twice_list.append(twice[keep])
+    place = np.concatenate(places)
+    order = np.argsort(place, kind="stable").tolist()
+    owner_of = np.concatenate(owner_list)[order].tolist()
+    polygons = [poly.Polygon(i, sources[o][1], rows[j], units_rows[j], sources[o][0])
+                for i, (j, o) in enumerate(zip(order, owner_of))]
 
     # Decide the units: given, from the header (checked), or from the geometry
     extra: dict = {}
     if units is None:
-        units, guessed = drawing_units.resolve(dxfscene.units_of(doc),
-                                               [p.vertices for p in polygons], name, msgs)
+        # The polygons by vertex count, each with its place in the written order
+        rank = np.empty(len(place), dtype=np.int64)
+        rank[order] = np.arange(len(place))
+        by_size: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        start = 0
+        for k, (face, _part, v) in pieces.groups.items():
+            keep = kept[k][0]
+            n = int(keep.sum())
+            if n:
+                by_size[k] = (rank[start:start + n], v[keep])
+            start += n
+        units, guessed = drawing_units.resolve(
+            dxfscene.units_of(doc), [p.vertices for p in polygons], name, msgs, by_size,
+            np.concatenate(twice_list)[order])
         if guessed is not None:
             extra["units_guessed"] = guessed
 
@@ -195,6 +243,107 @@ def dxf_to_poly(doc, name: str, units: str | None, msgs: cli.Messages,
     extra["counts"] = dict(sorted(counts.items()))
     return poly.PolyFile(units, polygons, [], extra), dict(sorted(entity_types.items()))
 
+
+def _templates_of(entity, arc: float, templates: list[np.ndarray]
+                  ) -> tuple[int, int, Exception | None]:
+    """(first, count, None) for an entity's raw faces appended to templates,
+    or (0, 0, the reason it makes none)."""
+    faces, failure = _faces_of(entity, arc)
+    if failure is not None:
+        return 0, 0, failure
+    first = len(templates)
+    templates.extend(np.asarray(f, dtype=np.float64) for f in faces)
+    return first, len(faces), None
+
+
+def _placed_faces(templates: list[np.ndarray], first: list[int], count: list[int],
+                  at: list[int], placements: list[tuple]):
+    """Every entity placement's raw faces in the world, in walk order.
+
+    Returns (owners, groups): owners[i] the entity placement that made raw
+    face i, groups k -> (the numbers of the faces of k vertices, their
+    (m, k, 3) world vertices). A face placed by an insert is its block
+    face times the placement's matrix (stacked, by the same products as one
+    face at a time); a mirroring placement reverses the face's vertex order
+    so that its front stays in front.
+    """
+    count_a = np.asarray(count, dtype=np.int64)
+    owners = np.repeat(np.arange(len(count_a)), count_a)
+    starts = np.cumsum(count_a) - count_a
+    template = (np.repeat(np.asarray(first, dtype=np.int64) - starts, count_a)
+                + np.arange(len(owners)))
+    where = np.repeat(np.asarray(at, dtype=np.int64), count_a)
+    sizes = np.array([len(t) for t in templates], dtype=np.int64)
+    offsets = np.cumsum(sizes) - sizes
+    flat_v = np.concatenate(templates) if templates else np.zeros((0, 3))
+    if placements:
+        matrices = np.stack([m for m, _ in placements])
+        mirrored = np.array([flip for _, flip in placements], dtype=bool)
+        rotations = np.ascontiguousarray(matrices[:, :3, :3])
+        moves = np.ascontiguousarray(matrices[:, 3, :3])
+    face_size = sizes[template]
+    groups: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    for k in dict.fromkeys(face_size.tolist()):
+        index = np.flatnonzero(face_size == k)
+        v = flat_v[offsets[template[index]][:, None] + np.arange(k)]          # (m, k, 3)
+        inside = where[index] >= 0
+        if inside.any():
+            c = where[index[inside]]
+            world = np.matmul(v[inside], rotations[c]) + moves[c][:, None, :]
+            flip = mirrored[c]
+            world[flip] = world[flip][:, ::-1]
+            v[inside] = world
+        groups[k] = (index, v)
+    return owners, groups
+
+
+def _kept_pieces(pieces: Pieces, origin: np.ndarray, grid: float, counts: dict[str, int]
+                 ) -> dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Which pieces are written, with their unit and Newell normals, by size.
+
+    A piece of zero area is dropped; one whose vertex cycle, in the same
+    direction, is that of an earlier piece written is a duplicate and
+    dropped; one whose reversed cycle is is counted back-to-back and kept.
+    Cycles are compared after snapping vertices to a grid of the given
+    spacing from origin: each snapped vertex gets an id, and a cycle's key
+    is its ids started at the smallest (any rotation gives the same key).
+    Returns k -> (kept (m,) bool, unit normals (m, 3), Newell normals (m, 3)).
+    """
+    out: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+    if not pieces.count:
+        return out
+    every = np.concatenate([v.reshape(-1, 3) for _, _, v in pieces.groups.values()])
+    vertex_id = _row_groups(np.rint((every - origin) / grid).astype(np.int64))
+    start = 0
+    for k, (_face, _part, v) in pieces.groups.items():
+        m = len(v)
+        twice = newell_normals(v) if m else np.zeros((0, 3))
+        length = np.linalg.norm(twice, axis=1)
+        good = np.isfinite(length) & (length > 0.0)
+        unit = twice / np.where(good, length, 1.0)[:, None]
+        ids = vertex_id[start:start + m * k].reshape(m, k)
+        start += m * k
+        keys = []
+        for cycle in (ids, ids[:, ::-1]):
+            first = np.argmin(cycle, axis=1)[:, None]
+            keys.append(np.take_along_axis(cycle, (first + np.arange(k)) % k, axis=1))
+        place = pieces.order[k]
+        group = _row_groups(np.concatenate(keys))
+        forward, backward = group[:m], group[m:]
+        earliest = np.full(2 * m, pieces.count, dtype=np.int64)
+        np.minimum.at(earliest, forward[good], place[good])
+        duplicate = good & (earliest[forward] < place)
+        kept = good & ~duplicate
+        back_to_back = kept & (earliest[backward] < place)
+        for kind, n in (("zero-area faces dropped", int((~good).sum())),
+                        ("duplicate faces dropped", int(duplicate.sum())),
+                        ("back-to-back faces kept", int(back_to_back.sum()))):
+            if n:
+                counts[kind] = counts.get(kind, 0) + n
+        out[k] = (kept, unit, twice)
+    return out
+
+
 def _faces_of(entity, arc: float) -> tuple[list[np.ndarray] | None, Exception | None]:
     """(raw faces, None), or (None, the reason the entity makes none)."""
     try:
@@ -204,34 +353,13 @@ def _faces_of(entity, arc: float) -> tuple[list[np.ndarray] | None, Exception | 
         return None, exc
 
 
-def _normals_and_cycle_keys(polygons: list[np.ndarray], origin: np.ndarray, grid: float
-                            ) -> tuple[list, list[bytes], list[bytes]]:
-    """Unit normals and vertex-cycle keys of polygons, batched by size.
-
-    Vertices are snapped to a grid of the given spacing from origin; each
-    snapped vertex gets an id, and a polygon's forward key is its id cycle
-    started at its smallest id (so any rotation gives the same key), its
-    backward key the same for the reversed cycle.
-    """
-    normals = unit_normals(polygons)
-    forward: list[bytes] = [b""] * len(polygons)
-    backward: list[bytes] = [b""] * len(polygons)
-    if not polygons:
-        return normals, forward, backward
-    snapped = np.rint((np.concatenate(polygons) - origin) / grid).astype(np.int64)
-    order = np.lexsort(snapped.T[::-1])
-    new_vertex = np.any(np.diff(snapped[order], axis=0) != 0, axis=1)
-    vertex_id = np.empty(len(snapped), dtype=np.int64)
-    vertex_id[order] = np.concatenate([[0], np.cumsum(new_vertex)])
-    starts = np.concatenate([[0], np.cumsum([len(p) for p in polygons])])
-    by_size: dict[int, list[int]] = {}
-    for i, p in enumerate(polygons):
-        by_size.setdefault(len(p), []).append(i)
-    for k, index in by_size.items():
-        ids = vertex_id[starts[index][:, None] + np.arange(k)]          # (m, k)
-        for keys, cycle in ((forward, ids), (backward, ids[:, ::-1])):
-            first = np.argmin(cycle, axis=1)[:, None]
-            rotated = np.take_along_axis(cycle, (first + np.arange(k)) % k, axis=1)
-            for i, row in zip(index, rotated):
-                keys[i] = row.tobytes()
-    return normals, forward, backward
+def _row_groups(rows: np.ndarray) -> np.ndarray:
+    """(n,) int64: for each row of an (n, c) int array, the rank of its value
+    among the distinct rows in lexicographic order (equal rows, equal ids)."""
+    if not len(rows):
+        return np.zeros(0, dtype=np.int64)
+    order = np.lexsort(rows.T[::-1])
+    new = np.any(np.diff(rows[order], axis=0) != 0, axis=1)
+    out = np.empty(len(rows), dtype=np.int64)
+    out[order] = np.concatenate([[0], np.cumsum(new)])
+    return out

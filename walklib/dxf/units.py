@@ -53,6 +53,7 @@ MARGIN = 1.5                    # how many times the runner-up's score it needs
 GRID = 128                      # air samples along the plan's longer side
 MOST_HORIZONTAL = 4096          # the largest horizontal faces that are rastered
 MOST_MEASURED = 200_000         # faces measured for walls, doors and edges (evenly spaced)
+POINTS_AT_ONCE = 1 << 20        # grid points tested against rings in one batch
 
 
 @dataclass
@@ -73,22 +74,23 @@ class Measures:
     doors: np.ndarray
 
 
-def measure(polygons: list[np.ndarray]) -> Measures:
+def measure(polygons: list[np.ndarray], by_size: dict | None = None,
+            normals: np.ndarray | None = None) -> Measures:
     """The measures of (k, 3) float planar polygons in world coordinates.
 
     Walls, doors and edges are read from at most MOST_MEASURED polygons,
     evenly spaced in the list, each vertex count at once in numpy.
+    by_size : the same polygons already stacked, k -> (their places in the
+    list, ascending; (m, k, 3) vertices), and normals their Newell normals
+    ((n, 3), as geom.polygon.newell_normals gives them), where the caller
+    has them: the same measures, without stacking them again.
     """
     if not polygons:
         empty = np.zeros((0, 2))
         return Measures(np.zeros(3), 0.0, np.zeros(0), empty, empty)
-    sample = polygons[::max(1, -(-len(polygons) // MOST_MEASURED))]
+    step = max(1, -(-len(polygons) // MOST_MEASURED))
     lows, highs, edges, walls, doors = [], [], [], [], []
-    by_size: dict[int, list[int]] = {}
-    for i, v in enumerate(sample):
-        by_size.setdefault(len(v), []).append(i)
-    for k, index in by_size.items():
-        v = np.stack([sample[i] for i in index])                # (n, k, 3)
+    for k, v in _sampled(polygons, step, by_size):            # v: (n, k, 3)
         lows.append(v.min(axis=(0, 1)))
         highs.append(v.max(axis=(0, 1)))
         edges.append(np.linalg.norm(np.roll(v, -1, axis=1) - v, axis=2).ravel())
@@ -105,13 +107,32 @@ def measure(polygons: list[np.ndarray]) -> Measures:
     lengths = np.concatenate(edges)
     lengths = lengths[lengths > 0.0]
     feature = float(np.percentile(lengths, 1)) if len(lengths) else 0.0
-    return Measures(size, feature, _air_gaps(polygons, size), np.concatenate(walls),
+    return Measures(size, feature, _air_gaps(polygons, size, normals), np.concatenate(walls),
                     np.concatenate(doors) if doors else np.zeros((0, 2)))
 
 
-def _air_gaps(polygons: list[np.ndarray], size: np.ndarray) -> np.ndarray:
+def _sampled(polygons: list[np.ndarray], step: int, by_size: dict | None):
+    """(k, (n, k, 3)) for every step-th polygon, by vertex count in the order
+    of each count's first sampled polygon, polygons in list order."""
+    if by_size is None:
+        sample = polygons[::step]
+        index: dict[int, list[int]] = {}
+        for i, v in enumerate(sample):
+            index.setdefault(len(v), []).append(i)
+        return [(k, np.stack([sample[i] for i in rows])) for k, rows in index.items()]
+    blocks = []
+    for k, (places, v) in by_size.items():
+        chosen = places % step == 0
+        if chosen.any():
+            blocks.append((int(places[chosen][0]), k, v[chosen]))
+    return [(k, v) for _, k, v in sorted(blocks, key=lambda b: b[0])]
+
+
+def _air_gaps(polygons: list[np.ndarray], size: np.ndarray,
+              normals: np.ndarray | None = None) -> np.ndarray:
     """Gaps between horizontal faces stacked over the points of a plan grid."""
-    normals = newell_normals(polygons)
+    if normals is None:
+        normals = newell_normals(polygons)
     length = np.linalg.norm(normals, axis=1)
     flat = np.flatnonzero((np.abs(normals[:, 2]) > 0.98 * length) & (length > 0.0))
     if len(flat) < 2:
@@ -125,16 +146,29 @@ def _air_gaps(polygons: list[np.ndarray], size: np.ndarray) -> np.ndarray:
     if not spacing > 0.0:
         return np.zeros(0)
     cells, heights = [], []
-    for ring, z in zip(rings, levels):
-        first = np.ceil((ring.min(axis=0) - low) / spacing - 0.5).astype(np.int64)
-        last = np.floor((ring.max(axis=0) - low) / spacing - 0.5).astype(np.int64)
-        if (last < first).any():
-            continue
-        gx, gy = np.meshgrid(np.arange(first[0], last[0] + 1), np.arange(first[1], last[1] + 1))
-        gx, gy = gx.ravel(), gy.ravel()
-        inside = _inside(low[0] + (gx + 0.5) * spacing, low[1] + (gy + 0.5) * spacing, ring)
-        cells.append(gx[inside] * (GRID + 2) + gy[inside])
-        heights.append(np.full(int(inside.sum()), z))
+    by_size: dict[int, list[int]] = {}
+    for i, ring in enumerate(rings):
+        by_size.setdefault(len(ring), []).append(i)
+    for index in by_size.values():
+        ring = np.stack([rings[i] for i in index])                    # (n, k, 2)
+        first = np.ceil((ring.min(axis=1) - low) / spacing - 0.5).astype(np.int64)
+        last = np.floor((ring.max(axis=1) - low) / spacing - 0.5).astype(np.int64)
+        sound = ~(last < first).any(axis=1)
+        ring, first, last, z = ring[sound], first[sound], last[sound], levels[index][sound]
+        width = last[:, 0] - first[:, 0] + 1
+        points = width * (last[:, 1] - first[:, 1] + 1)
+        # The grid points of at most POINTS_AT_ONCE of the rings' points at a time
+        end = np.cumsum(points)
+        lo = 0
+        while lo < len(ring):
+            hi = max(lo + 1, int(np.searchsorted(end, end[lo] - points[lo] + POINTS_AT_ONCE,
+                                                 side="right")))
+            cell, inside = _grid_inside(ring[lo:hi], first[lo:hi], width[lo:hi],
+                                        points[lo:hi], low, spacing)
+            owner = np.repeat(np.arange(lo, hi), points[lo:hi])
+            cells.append(cell[inside])
+            heights.append(z[owner[inside]])
+            lo = hi
     if not cells:
         return np.zeros(0)
     cell, z = np.concatenate(cells), np.concatenate(heights)
@@ -144,15 +178,25 @@ def _air_gaps(polygons: list[np.ndarray], size: np.ndarray) -> np.ndarray:
     return gaps[gaps > 1e-4 * max(float(size[2]), spacing)]
 
 
-def _inside(x: np.ndarray, y: np.ndarray, ring: np.ndarray) -> np.ndarray:
-    """Even-odd test of points (x, y) against a (k, 2) ring."""
-    inside = np.zeros(len(x), dtype=bool)
-    for (x0, y0), (x1, y1) in zip(ring, np.roll(ring, -1, axis=0)):
-        if y0 == y1:
-            continue
-        crosses = (y0 > y) != (y1 > y)
-        inside ^= crosses & (x < x0 + (x1 - x0) * (y - y0) / (y1 - y0))
-    return inside
+def _grid_inside(ring: np.ndarray, first: np.ndarray, width: np.ndarray, points: np.ndarray,
+                 low: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """The plan-grid cells over (n, k, 2) rings of one size, each ring's
+    box of cells from `first` (its lower corner), `width` cells wide and
+    `points` cells in all, row by row: (cell numbers, inside its ring)."""
+    owner = np.repeat(np.arange(len(ring)), points)
+    step = np.arange(len(owner)) - np.repeat(np.cumsum(points) - points, points)
+    gx = first[owner, 0] + step % width[owner]
+    gy = first[owner, 1] + step // width[owner]
+    x, y = low[0] + (gx + 0.5) * spacing, low[1] + (gy + 0.5) * spacing
+    inside = np.zeros(len(owner), dtype=bool)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for j in range(ring.shape[1]):
+            x0, y0 = ring[owner, j, 0], ring[owner, j, 1]
+            nxt = (j + 1) % ring.shape[1]
+            x1, y1 = ring[owner, nxt, 0], ring[owner, nxt, 1]
+            crosses = ((y0 > y) != (y1 > y)) & (y0 != y1)
+            inside ^= crosses & (x < x0 + (x1 - x0) * (y - y0) / (y1 - y0))
+    return gx * (GRID + 2) + gy, inside
 
 
 def _within(values: np.ndarray, band: tuple[float, float], metres: float) -> np.ndarray:
@@ -226,7 +270,8 @@ def guess(m: Measures) -> Guess:
     return Guess(best, scores, evidence(m, best))
 
 
-def resolve(header: str, polygons: list[np.ndarray], name: str, msgs: cli.Messages
+def resolve(header: str, polygons: list[np.ndarray], name: str, msgs: cli.Messages,
+            by_size: dict | None = None, normals: np.ndarray | None = None
             ) -> tuple[str, str | None]:
     """The model's units and, when they were guessed, the evidence.
 
@@ -234,9 +279,10 @@ def resolve(header: str, polygons: list[np.ndarray], name: str, msgs: cli.Messag
     Without a header the geometry decides (one warning line says what and
     how to override it); with one, the header is kept, and a warning line
     says so when the geometry clearly points to another unit (the guess
-    would pick it, and over the header's unit by MARGIN).
+    would pick it, and over the header's unit by MARGIN). by_size and
+    normals: the polygons already stacked, as `measure` takes them.
     """
-    m = measure(polygons)
+    m = measure(polygons, by_size, normals)
     g = guess(m)
     if header == "unitless":
         if g.unit is None:
