@@ -59,7 +59,10 @@ DESCRIPTION
                     entered by, or from all of the part of the source
                     portal it started from (an occluder hides a portal
                     too, ending the sequence). Occluders are the opaque
-                    polygons lying in one plane inside the cell, joined;
+                    polygons lying in one plane inside the cell (within
+                    the model's tolerance of it, whatever rounding does to
+                    a sliver triangle's normal), joined, and never hide a
+                    polygon lying in their own plane;
                     one plane hides what every line crosses it within its
                     cover, and several planes together hide what lies in
                     a box they enclose (a cubicle's panels, open to the

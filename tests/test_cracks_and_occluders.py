@@ -235,3 +235,60 @@ def test_hull_and_rectangle_clip_of_crossings():
         for p in inside:
             assert np.min(np.linalg.norm(clipped - p, axis=1)) < 1e-12
     assert len(pvs._hull_2d(np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]))) == 2
+
+
+def sliver_screened(seam: bool = False) -> tuple[poly.PolyFile, object, int, int]:
+    """The scene of `screened` with each face of the screen drawn as an exporter
+    triangulates it: a strip 5 mm high across the middle (z 1.0..1.005, where the
+    tile behind it is) in two sliver triangles, one vertex of each 0.9 of the
+    model's tolerance off the face's plane (the normal turned by 1.6e-4), above
+    and below it a rectangle; with `seam` the front face (x = 4) has no strip, a
+    seam 5 mm high through which the back face's strip is seen, as a panel's
+    frame strip is between its fabric tiles. Returns (polygons, partition, the
+    tile behind, the tile seen over the screen)."""
+    pf, part = screened()
+    rects = [p.vertices for p in pf.polygons]
+    off = 0.9 * 1e-7 * 9.0
+    faces = []
+    # With a seam the back face's strip is narrower than the face, closed on
+    # either side by rectangles, so that its cover goes on around the strip
+    a, b = (1.0, 3.0) if seam else (0.5, 3.5)
+    for x in (4.0, 4.0001):
+        faces += [rect(0, x, (0.5, 0.0), (3.5, 1.0)), rect(0, x, (0.5, 1.005), (3.5, 2.0))]
+        if seam and x > 4.0:
+            faces += [rect(0, x, (0.5, 1.0), (a, 1.005)), rect(0, x, (b, 1.0), (3.5, 1.005))]
+        if x > 4.0 or not seam:
+            faces += [np.array([[x, a, 1.0], [x, b, 1.0], [x + off, b, 1.005]]),
+                      np.array([[x, a, 1.0], [x + off, b, 1.005], [x, a, 1.005]])]
+    out = rects[:9] + faces + rects[11:]
+    tile = len(out) - 2
+    return polyfile(out), part, tile, tile + 1
+
+
+def test_sliver_triangles_of_a_screen_occlude():
+    """Bound: a face drawn with sliver triangles whose normal is turned by
+    rounding (one vertex within the tolerance off the plane) lies in its plane
+    and closes the screen: the tile behind it is out of room A's PVS, the one
+    above it in; zero false-invisible pixels from either room."""
+    pf, part, behind, above = sliver_screened()
+    normal = unit_normal(pf.polygons[11].vertices)
+    assert 1 - abs(normal[0]) > 1e-8
+    cf = find(part, pf)
+    assert behind not in cf.cells[0].pvs and above in cf.cells[0].pvs
+    report = truth.check(cf, pf, np.ones(len(pf.polygons), bool), None, 8, 16,
+                         cli.Messages("pvscheck", quiet=True))
+    assert report.false_max == 0.0
+
+
+def test_a_strip_seen_through_a_seam_is_kept():
+    """The back face's strip, within the tolerance of its plane, lies in it: it
+    is seen through the seam of the front face and stays in room A's PVS (the
+    plane it lies in neither hides nor encloses it), while the tile behind the
+    closed back face is out of it."""
+    pf, part, behind, above = sliver_screened(seam=True)
+    strips = [i for i, p in enumerate(pf.polygons)
+              if len(p.vertices) == 3 and p.vertices[:, 0].min() > 4.00005]
+    assert len(strips) == 2
+    cf = find(part, pf)
+    assert set(strips) <= set(cf.cells[0].pvs)
+    assert behind not in cf.cells[0].pvs and above in cf.cells[0].pvs

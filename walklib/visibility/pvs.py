@@ -40,7 +40,8 @@ import shapely
 from walklib.geom import planeunion
 from walklib.geom.planeunion import PLANE_AXES
 from walklib.geom.rays import RayScene
-from walklib.visibility.portals import Geometry, Opening, cell_polygons, openings
+from walklib.visibility.portals import (TOLERANCE, Geometry, Opening, cell_polygons,
+                                        openings)
 
 # A ray within SLACK * tol of a portal passes through it (lines of sight, below)
 SLACK = 100.0
@@ -58,6 +59,17 @@ MAX_BRANCHES = 16
 # cell's cross-section there, and need at most MAX_GRID cells of a grid
 OCCLUDER_COVER = 0.01
 MAX_GRID = 1 << 16
+# A polygon lies in an axis plane when it is within the model's tolerance of
+# it along the axis and faces along it: its normal's component there exceeds
+# this. The extent decides, not the normal: the normal of a sliver triangle
+# (a panel's frame strip 0.02 ft wide and 8 ft long, one vertex 3e-6 ft off
+# the plane) is turned by 1.6e-4 for an offset well within the tolerance
+FLAT_NORMAL = 0.5
+# Such a polygon may lie off the plane's offset by up to the tolerance, which
+# is this many times the allowance of the search (4 NOISE): within it of an
+# occluder plane along its axis a polygon lies in the plane, is part of its
+# cover and is neither hidden by it nor enclosed by it
+IN_PLANE = TOLERANCE / (4 * NOISE)
 # Rays that meet a transparent polygon go on through at most this many
 MAX_LAYERS = 16
 # Farther than any ray in a model
@@ -421,7 +433,7 @@ def occluder_grids(geo: Geometry, box: np.ndarray, idx: np.ndarray) -> tuple:
     for axis in range(3):
         if not len(idx):
             break
-        flat = ((np.abs(geo.normals[idx, axis]) > 1 - 1e-9) &
+        flat = ((np.abs(geo.normals[idx, axis]) > FLAT_NORMAL) &
                 (hi[:, axis] - lo[:, axis] <= geo.tol) &
                 (lo[:, axis] > box[0][axis] + geo.tol) & (lo[:, axis] < box[1][axis] - geo.tol))
         at = lo[flat, axis]
@@ -479,7 +491,8 @@ def _plane_hides(verts, first, end, window, q, axis, offset, us_start, us, vs_st
         w_lo, w_hi = min(w_lo, window[r, a]), max(w_hi, window[r, a])
     for k in range(first, end):
         p_lo, p_hi = min(p_lo, verts[k, a]), max(p_hi, verts[k, a])
-    if not ((w_hi < o - noise and p_lo > o + noise) or (w_lo > o + noise and p_hi < o - noise)):
+    flat = IN_PLANE * noise
+    if not ((w_hi < o - noise and p_lo > o + flat) or (w_lo > o + noise and p_hi < o - flat)):
         return False
     u = 1 if a == 0 else 0
     v = 1 if a == 2 else 2
@@ -578,7 +591,8 @@ def _enclosure(verts, first, end, box, axis, offset, us_start, us, vs_start, vs,
 
     A plane may touch the polygon where the polygon does not lie in one of
     its axis (a desk against a panel), and must lie beyond it by more than
-    noise where it does (a polygon never encloses itself). On each side the
+    the tolerance where it does (IN_PLANE: a polygon never encloses itself,
+    nor does the plane it lies in). On each side the
     plane is one whose cover holds the polygon's shadow on it (the box of
     its other two coordinates), the one whose cover reaches farthest around
     the shadow (a cubicle's panel before the side of the desk the polygon
@@ -594,6 +608,7 @@ def _enclosure(verts, first, end, box, axis, offset, us_start, us, vs_start, vs,
         for a in range(3):
             plo[a], phi[a] = min(plo[a], verts[k, a]), max(phi[a], verts[k, a])
     lo, hi = box[0].copy(), box[1].copy()
+    flat = IN_PLANE * noise
     reach = 0.0
     for a in range(3):
         reach = max(reach, box[1][a] - box[0][a])
@@ -603,8 +618,8 @@ def _enclosure(verts, first, end, box, axis, offset, us_start, us, vs_start, vs,
     score_hi = np.full(3, -1.0)
     for q in range(len(axis)):
         a, o = axis[q], offset[q]
-        if phi[a] - plo[a] <= 2 * noise:
-            below, above = o < plo[a] - noise, o > phi[a] + noise
+        if phi[a] - plo[a] <= 2 * flat:
+            below, above = o < plo[a] - flat, o > phi[a] + flat
         else:
             below, above = o <= plo[a] + noise, o >= phi[a] - noise
         if not below and not above:
