@@ -140,6 +140,11 @@ $(foreach s,$(EXPORT_SAMPLES),$(eval $(call sample_files,samples/$(s)/$(s).dxf))
 $(eval $(call sample_files,$(foreach s,$(IFC_SAMPLES),samples/ifc/$(s).ifc)))
 # Greg Ward's test room also writes its measuring points (not in `make samples`)
 $(eval $(call sample_files,$(foreach e,dxf path lum scmap points,samples/wardroom/wardroom.$(e))))
+# The Ward room divided by full-height partitions (samples/wardroom/partitions.py):
+# one run writes every scene's DXF, path, schedule, surface map and points
+WARD_SCENES := $(foreach s,fin stub door,samples/wardroom/ward-$(s))
+$(foreach e,dxf path lum scmap points,$(WARD_SCENES:%=%.$(e))) &: samples/wardroom/partitions.py samples/wardroom/generate.py samples/dxfkit.py | $(STAMP)
+	$(BIN)/python $< $(dir $(firstword $(WARD_SCENES)))
 # The hall lit with LM-63 and EULUMDAT fixtures, a model of its own (not in
 # `make samples`; make samples/hall/hall-photometric.walk): its DXF, path,
 # surface map, schedule and the photometric files that names (luminaires/)
@@ -404,6 +409,17 @@ ward-reference: $(STAMP) $(WARD).poly $(WARD).sc $(WARD).circuit $(WARD).points
 	$(BIN)/python tests/benchmarks/bench_ward.py --model $(WARD) --spp $(WARD_REFERENCE_SPP) \
 	  --seed 1 --jobs 2 --make-reference samples/wardroom/reference.jsonl
 
+## shadows-reference: remake the partitioned Ward rooms' references (samples/wardroom/ward-*.reference.jsonl; about 20 minutes each)
+.PHONY: shadows-reference
+shadows-reference: $(STAMP) $(foreach e,poly sc circuit points,$(WARD_SCENES:%=%.$(e)))
+	for s in $(WARD_SCENES); do $(BIN)/python tests/benchmarks/bench_ward.py --model $$s \
+	  --spp 131072 --seed 1 --jobs 2 --make-reference $$s.reference.jsonl || exit 1; done
+
+## bench-shadows: the partitioned Ward rooms at each preset and unrefined, against their references: errors near the shadow edges and everywhere
+.PHONY: bench-shadows
+bench-shadows: $(STAMP) $(foreach e,poly sc circuit points reference.jsonl,$(WARD_SCENES:%=%.$(e)))
+	$(BIN)/python tests/benchmarks/bench_shadows.py --out build/bench $(WARD_SCENES)
+
 ## bench-ward: ours at each --accuracy preset, Radiance and Mitsuba on Greg Ward's test room: error against time at the same points
 .PHONY: bench-ward
 bench-ward: $(STAMP) $(WARD).poly $(WARD).sc $(WARD).circuit $(WARD).points samples/wardroom/reference.jsonl
@@ -482,6 +498,6 @@ GENERATED := walk ifc ies dxf path lum scmap points poly sc circuit template par
 .PHONY: clean
 clean:
 	rm -rf build samples/*/*.frames samples/*/*.report
-	rm -f $(filter-out samples/wardroom/reference.jsonl,$(wildcard $(foreach e,$(GENERATED),samples/*/*.$(e))))
+	rm -f $(filter-out samples/wardroom/reference.jsonl $(WARD_SCENES:%=%.reference.jsonl),$(wildcard $(foreach e,$(GENERATED),samples/*/*.$(e))))
 
 .PRECIOUS: build/models/%.dxf %.frames/.done %.repaired.poly %.repaired.sc %.repaired.circuit %.repaired.template %.repaired.path %.tour.path %.poly %.sc %.circuit %.template %.partition %.cell %.s.cell %.0.patch %.1.patch %.display samples/%.dxf samples/%.path samples/%.lum samples/%.scmap

@@ -20,7 +20,8 @@ DESCRIPTION
 
     Accuracy. --accuracy draft, default or fine sets the options that
     trade time for error (walklib/lighting/accuracy.py): the patch size,
-    --grade, --rays, --residual, --gather and --gather-direct; an option
+    --grade, --rays, --residual, --gather, --gather-direct, --refine and
+    --refine-tol; an option
     given on the command line overrides its part of the preset. On Greg
     Ward's test room (samples/wardroom, make bench-ward) default puts every
     point within 2% of the Mitsuba reference in a few seconds, fine within
@@ -31,8 +32,21 @@ DESCRIPTION
     --gather-direct shadow rays sample, and the rest by reading the shot
     patches that cosine-weighted rays meet (walklib/lighting/gather.py).
     Circuits with point, spot or daylight emitters keep the averaged
-    colours. --grade halves the patches within that distance of every
-    polygon's edge, where light changes fastest. On a model so large that
+    colours. A vertex in a penumbra (some of its shadow rays blocked, some
+    not) is sampled again with 64 times the shadow rays. --grade halves the
+    patches within that distance of every polygon's edge, where light
+    changes fastest. --refine N splits the display's patches where a
+    shadow edge crosses them (walklib/lighting/refine.py): a patch whose
+    corners' direct light differs is tested at its edges' midpoints and
+    centre, and split in four where interpolating its corners misses the
+    direct light there by more than --refine-tol in both of two
+    independent halves, up to N times; the split patches keep their shot
+    patch's value and their vertices are gathered as every vertex is. The
+    test uses every circuit's area emitters, so shards (--circuits) refine
+    the same mesh and merge. On the Ward room divided by partitions
+    (samples/wardroom/partitions.py, make bench-shadows) the default puts
+    the points across the shadow edges within about 4 to 8% of the Mitsuba
+    reference where the unrefined mesh was 25% to 260% off. On a model so large that
     the draft or default patch size would make more patches than the
     preset allows (20,000 and 40,000), the patch size grows until it does
     not and stderr says so; the error estimate says what that costs.
@@ -173,6 +187,13 @@ OPTIONS = [
     cli.Opt("--gather-direct", type=int, metavar="N", dest="gather_direct",
             help="Shadow rays a vertex to the area emitters when gathering. "
                  "Preset: 16, 64, 256."),
+    cli.Opt("--refine", type=int, metavar="N",
+            help="Split the patches where the interpolated light misses the light "
+                 "gathered inside them, up to N times (0: never; needs --gather). "
+                 "Preset: 2, 3, 4."),
+    cli.Opt("--refine-tol", type=float, metavar="FRACTION", dest="refine_tol",
+            help="Split where the interpolation misses by more than this fraction of "
+                 "the light there (beyond its noise). Preset: 0.04, 0.02, 0.01."),
     cli.Opt("--estimate", choices=("on", "off"), metavar="on|off",
             help="Solve in two independent halves and estimate the error from them "
                  "(on), or solve once (off). Preset: on."),
@@ -237,6 +258,11 @@ def _work(args, msgs) -> None:
     gather_direct = preset.gather_direct if args.gather_direct is None else args.gather_direct
     if gather_rays < 0 or gather_direct < 0:
         raise cli.StageError("--gather and --gather-direct must be at least 0", cli.EXIT_USAGE)
+    refine_depth = preset.refine if args.refine is None else args.refine
+    refine_tol = preset.refine_tol if args.refine_tol is None else args.refine_tol
+    if refine_depth < 0 or not refine_tol > 0:
+        raise cli.StageError("--refine must be at least 0 and --refine-tol above 0",
+                             cli.EXIT_USAGE)
     ambient = preset.ambient if args.ambient is None else args.ambient == "on"
     halves = preset.halves if args.estimate is None else args.estimate == "on"
     budget = cli.memory_budget(args.max_memory)
@@ -253,7 +279,8 @@ def _work(args, msgs) -> None:
                            batch=args.batch, ambient=ambient, seed=args.seed,
                            engine=args.engine, provenance=provenance, msgs=msgs,
                            jobs=args.jobs, gather_rays=gather_rays,
-                           gather_direct=gather_direct, grade=grade, halves=halves)
+                           gather_direct=gather_direct, grade=grade, halves=halves,
+                           refine_depth=refine_depth, refine_tol=refine_tol)
     seconds = time.perf_counter() - started
     msgs.info(f"{len(pf.polygons)} polygons, {pfile.counts['patches']} patches, "
               f"{len(chosen)} circuits; {sol.shots} shots, {sol.rays} rays in "
@@ -261,10 +288,17 @@ def _work(args, msgs) -> None:
               f"({sol.rays / max(seconds, 1e-9):.3g} rays/s)")
     phase = sol.stats.get("phase_s", {})
     if phase:
-        msgs.info(f"phases: dicing {phase['dice']:.2f} s, shooting {phase['shoot']:.2f} s "
+        msgs.info(f"phases: dicing {phase['dice']:.2f} s, refining {phase['refine']:.2f} s, "
+                  f"shooting {phase['shoot']:.2f} s "
                   f"({sol.rays / max(phase['shoot'], 1e-9):.3g} rays/s), gathering "
                   f"{phase['gather']:.2f} s, estimating {phase['estimate']:.2f} s, "
                   f"packaging {phase['package']:.2f} s")
+    refined = sol.stats.get("refine")
+    if refined and refined["tested"]:
+        msgs.info(f"refined: {sum(refined['split'])} of {sum(refined['tested'])} candidate "
+                  f"patches split over {len(refined['split'])} levels "
+                  f"({', '.join(map(str, refined['split']))}), {sum(refined['added'])} "
+                  "vertices added")
     err = sol.stats.get("error")
     for k, (c, r) in enumerate(zip(chosen, sol.residual)):
         line = f"  circuit {c.name}: residual {r:.4g}"

@@ -4,13 +4,19 @@ Each preset is a point on the error-against-time curve of Greg Ward's test
 room (samples/wardroom; tests/benchmarks/bench_ward.py measures it against
 the Mitsuba 3 reference at its 30 points):
 
-    draft    30 in patches, 2e5 rays, residual 0.01, 256 + 16 gather rays
-    default  14 in patches, 1e6 rays, residual 0.002, 1024 + 64 gather rays
-    fine      8 in patches, 4e6 rays, residual 0.001, 4096 + 256 gather rays
+    draft    30 in patches, 2e5 rays, residual 0.01, 256 + 16 gather rays,
+             refined twice at 4%
+    default  14 in patches, 1e6 rays, residual 0.002, 1024 + 64 gather rays,
+             refined 3 times at 2%
+    fine      8 in patches, 4e6 rays, residual 0.001, 4096 + 256 gather rays,
+             refined 4 times at 1%
 
 All of them grade the mesh within 0.5 m of every polygon's edge (light
-changes fastest there), add the ambient term for the unshot rest, gather
-the last bounce at the vertices (walklib/lighting/gather.py) and solve in
+changes fastest there), split the display's patches where a shadow edge
+crosses them (walklib/lighting/refine.py; the Ward room divided by
+partitions measures it: make bench-shadows), add the ambient term for the
+unshot rest, gather the last bounce at the vertices
+(walklib/lighting/gather.py) and solve in
 two independent halves whose difference estimates the error
 (walklib/lighting/estimate.py). What each one measured is in the README's
 radiosity accuracy section.
@@ -40,15 +46,18 @@ class Preset:
     gather: int
     gather_direct: int
     grade: str = "0.5m"
+    refine: int = 0
+    refine_tol: float = 0.02
     ambient: bool = True
     halves: bool = True
     max_patches: float = math.inf
 
 
 PRESETS = {
-    "draft": Preset("30in", 2e5, 0.01, 256, 16, max_patches=2e4),
-    "default": Preset("14in", 1e6, 0.002, 1024, 64, max_patches=4e4),
-    "fine": Preset("8in", 4e6, 0.001, 4096, 256),
+    "draft": Preset("30in", 2e5, 0.01, 256, 16, refine=2, refine_tol=0.04, max_patches=2e4),
+    "default": Preset("14in", 1e6, 0.002, 1024, 64, refine=3, refine_tol=0.02,
+                      max_patches=4e4),
+    "fine": Preset("8in", 4e6, 0.001, 4096, 256, refine=4, refine_tol=0.01),
 }
 
 

@@ -63,7 +63,8 @@ def vertex_noise(first: list[np.ndarray], second: list[np.ndarray]) -> list[np.n
 def estimate(diced, patches: shoot.Patches, emission: np.ndarray, lights: list,
              values: np.ndarray, ambient: np.ndarray | None, noise: list[np.ndarray],
              colours: list[np.ndarray], *, rays: int, direct: int, seed: int,
-             engine: str = "embree") -> dict:
+             engine: str = "embree", parent: np.ndarray | None = None,
+             area: np.ndarray | None = None) -> dict:
     """The error estimate of a solution written as the mean of two halves.
 
     values  : (2, n, k, 3) the written patch values (lm/m^2)
@@ -72,10 +73,15 @@ def estimate(diced, patches: shoot.Patches, emission: np.ndarray, lights: list,
     colours : the written vertex colours (their mean)
     rays, direct : the vertices' gather rays (0: the colours were averaged, not
         gathered, and the interpolation part is not estimated)
+    parent, area : where the mesh was refined (walklib/lighting/refine.py), the
+        shot patch each of diced's patches came from and its area (None: diced's
+        patches are the shot patches)
     Returns lists per circuit ("rms", "p95", "noise", "interpolation",
     "residual": RMS of each part) and over all circuits ("all_rms", "all_p95").
     """
     k = values.shape[2]
+    if parent is None:
+        parent, area = np.arange(len(patches)), patches.area
     at, count = _corners(diced)
     # (2, n, k) luminance of what the display shows at each patch's centre
     shown = _mean_over_corners([shoot.luminance(c) for c in colours], at, count)
@@ -84,10 +90,11 @@ def estimate(diced, patches: shoot.Patches, emission: np.ndarray, lights: list,
     interp2 = np.zeros_like(noise2)
     if rays > 0:
         interp2 = _interpolation(diced, patches, emission, lights, values, shown, noise2,
-                                 rays=rays, direct=direct, seed=seed, engine=engine)
+                                 rays=rays, direct=direct, seed=seed, engine=engine,
+                                 parent=parent)
     resid2 = np.zeros_like(noise2)
     if ambient is not None:
-        resid2 = (RESIDUAL_SHARE * shoot.luminance(ambient)) ** 2
+        resid2 = (RESIDUAL_SHARE * shoot.luminance(ambient[:, parent])) ** 2
     rms, p95, parts = [], [], {"noise": [], "interpolation": [], "residual": []}
     for c in range(k):
         value = shown[:, :, c]
@@ -98,10 +105,10 @@ def estimate(diced, patches: shoot.Patches, emission: np.ndarray, lights: list,
             for v in parts.values():
                 v.append(0.0)
             continue
-        area = np.broadcast_to(patches.area, value.shape)
-        mean = float((area * value)[lit].sum() / area[lit].sum())
+        weight = np.broadcast_to(area, value.shape)
+        mean = float((weight * value)[lit].sum() / weight[lit].sum())
         bright = value >= BRIGHT_FLOOR * mean
-        w = area[bright] / area[bright].sum()
+        w = weight[bright] / weight[bright].sum()
         rel = {name: part[:, :, c][bright] / value[bright] ** 2
                for name, part in (("noise", noise2), ("interpolation", interp2),
                                   ("residual", resid2))}
@@ -119,9 +126,10 @@ def estimate(diced, patches: shoot.Patches, emission: np.ndarray, lights: list,
 
 
 def _interpolation(diced, patches, emission, lights, values, shown, noise2, *, rays, direct,
-                   seed, engine) -> np.ndarray:
-    """(2, n, k) the squared interpolation error at each patch's centre, noise taken out."""
-    n, k = values.shape[1], values.shape[2]
+                   seed, engine, parent) -> np.ndarray:
+    """(2, n, k) the squared interpolation error at each of diced's patches' centres,
+    noise taken out (parent: the shot patch each came from)."""
+    n, k = len(parent), values.shape[2]
     mine = np.ones(k, bool)
     for light in lights:
         mine[light.circuit] = False
@@ -129,13 +137,14 @@ def _interpolation(diced, patches, emission, lights, values, shown, noise2, *, r
     if not mine.any():
         return out
     exitance = emission / np.maximum(patches.area, 1e-300)[None, :, None, None]
-    lit = np.any(values[:, :, mine] > 0, axis=(2, 3))
-    reflects = patches.rho.max(axis=2) > 0
-    side, patch = np.nonzero(lit & reflects)
-    if not len(patch):
+    lit = np.any(values[:, parent][:, :, mine] > 0, axis=(2, 3))
+    reflects = patches.rho.max(axis=2)[:, parent] > 0
+    side, leaf = np.nonzero(lit & reflects)
+    if not len(leaf):
         return out
+    patch = parent[leaf]
     at, count = _corners(diced)
-    centre = _mean_over_corners([d.vertices for d in diced], at, count)[patch]
+    centre = _mean_over_corners([d.vertices for d in diced], at, count)[leaf]
     normal = patches.normal[patch] * np.where(side == 0, 1.0, -1.0)[:, None]
     reflected = np.maximum(values[:, :, mine] - exitance[:, :, mine], 0.0)
     rng = np.random.default_rng([seed, 0xCE47])
@@ -143,10 +152,10 @@ def _interpolation(diced, patches, emission, lights, values, shown, noise2, *, r
                                rays=max(1, rays // 4), direct=max(1, direct // 4), rng=rng,
                                engine=engine)
     here = patches.rho[side, patch][:, None, :] * irradiance + exitance[side, patch][:, mine]
-    d2 = (shoot.luminance(here) - shown[side, patch][:, mine]) ** 2
+    d2 = (shoot.luminance(here) - shown[side, leaf][:, mine]) ** 2
     # The centre's gather has four times the variance of a vertex's; the mean of
     # the corners about a quarter of theirs
-    noise = noise2[side, patch][:, mine]
-    out[side[:, None], patch[:, None], np.flatnonzero(mine)[None, :]] = \
+    noise = noise2[side, leaf][:, mine]
+    out[side[:, None], leaf[:, None], np.flatnonzero(mine)[None, :]] = \
         np.maximum(d2 - 4.0 * noise - 0.25 * noise, 0.0)
     return out

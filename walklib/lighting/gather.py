@@ -16,7 +16,9 @@ computed where it stands instead (a final gather):
   of their exitance times that form factor (each circuit's exitance
   relative to its own flux, so that every circuit's lamps are sampled as
   well as any other's); a vertex beside an emitter is as exact as one far
-  from it;
+  from it, and a vertex in a penumbra (some of its shadow rays blocked,
+  some not) is sampled again with PENUMBRA times the rays, since its
+  visibility is all the noise there is;
 - E_indirect: `rays` cosine-weighted rays (jittered on a square grid)
   that read the reflected radiosity of the patch side they meet (its
   radiosity less its own emission, the emission being in E_direct):
@@ -44,21 +46,27 @@ from walklib.lighting import shoot
 
 BATCH_RAYS = 1 << 20
 NUDGE = 1e-3          # a vertex moves this fraction of its patches' size into its polygon
+PENUMBRA = 64         # a point in a penumbra is sampled again with this many times the shadow rays
 
 
-def gather_points(diced, patches: shoot.Patches, lit: np.ndarray):
+def gather_points(diced, patches: shoot.Patches, lit: np.ndarray,
+                  parent: np.ndarray | None = None):
     """Where to gather: every vertex of every lit, reflecting polygon side.
 
-    lit : (2, n) bool, the patch sides that have light in some circuit
+    lit    : (2, n) bool, the shot patch sides that have light in some circuit
+    parent : the shot patch each of diced's patches came from, where the mesh
+             was refined (walklib/lighting/refine.py); None: they are the shot patches
     Returns (position (g, 3), normal (g, 3) of the side, side (g,) int 0/1,
     polygon (g,) int, vertex (g,) int: the vertex's index in its polygon).
     """
     starts = np.concatenate([[0], np.cumsum([len(d.patches) for d in diced])]).astype(np.int64)
+    if parent is not None:
+        lit = lit[:, parent]
     pos, nrm, side, poly, vert = [], [], [], [], []
     for i, d in enumerate(diced):
-        first = starts[i]
-        if first == starts[i + 1]:
+        if starts[i] == starts[i + 1]:
             continue
+        first = starts[i] if parent is None else parent[starts[i]]
         ids = d.patches
         sizes = np.fromiter((len(p) for p in ids), np.int64, len(ids))
         corner_vertex = np.fromiter((v for p in ids for v in p), np.int64, int(sizes.sum()))
@@ -76,7 +84,7 @@ def gather_points(diced, patches: shoot.Patches, lit: np.ndarray):
         normal = patches.normal[first]
         for s in (0, 1):
             rho = patches.rho[s, first]
-            mine = lit[s, first:starts[i + 1]]
+            mine = lit[s, starts[i]:starts[i + 1]]
             if rho.max() <= 0 or not mine.any():
                 continue
             # Vertices of a lit patch of this side
@@ -170,7 +178,8 @@ def _emitters(patches: shoot.Patches, emission: np.ndarray):
 
 
 def _direct(caster: shoot.Caster, em: dict, origin: np.ndarray, normal: np.ndarray,
-            count: int, rng: np.random.Generator, eps: float) -> np.ndarray:
+            count: int, rng: np.random.Generator, eps: float,
+            penumbra: int = PENUMBRA) -> np.ndarray:
     """(g, k, 3) direct irradiance at the points from the emitting sides.
 
     Each side's unoccluded form factor from the point is exact (Lambert's
@@ -178,8 +187,27 @@ def _direct(caster: shoot.Caster, em: dict, origin: np.ndarray, normal: np.ndarr
     so only its visibility is sampled: `count` shadow rays a point, to the
     sides drawn by systematic sampling of their importance times that form
     factor, each ray to a jittered point of its side. A side next to the point
-    (a housing beside its lens) is then as exact as a far one.
+    (a housing beside its lens) is then as exact as a far one. A point in a
+    penumbra (some of its shadow rays blocked, some not) is sampled again
+    with PENUMBRA times the rays, independently, and that estimate kept:
+    visibility is all the noise there is, and it is only there.
     """
+    out, mixed = _direct_once(caster, em, origin, normal, count, rng, eps)
+    if penumbra <= 1:
+        return out
+    again = np.flatnonzero(mixed)
+    more = count * penumbra
+    per = max(1, BATCH_RAYS // more)
+    for a in range(0, len(again), per):
+        rows = again[a:a + per]
+        out[rows] = _direct_once(caster, em, origin[rows], normal[rows], more, rng, eps)[0]
+    return out
+
+
+def _direct_once(caster: shoot.Caster, em: dict, origin: np.ndarray, normal: np.ndarray,
+                 count: int, rng: np.random.Generator, eps: float):
+    """(direct irradiance (g, k, 3), mixed (g,) bool: some of the point's shadow rays
+    blocked and some not) from `count` shadow rays a point."""
     g = len(origin)
     u = rng.random((g, count, 3))
     which, target, weight = _nee_kernel(origin, normal, em["corners"], em["split"],
@@ -190,10 +218,13 @@ def _direct(caster: shoot.Caster, em: dict, origin: np.ndarray, normal: np.ndarr
     hit, t = caster.cast(np.repeat(origin, count, axis=0), dirs)
     own = em["patch"][np.maximum(which.ravel(), 0)]
     seen = (which.ravel() >= 0) & ((hit == own) | (t >= dist.ravel() * (1 - 1e-6) - 4 * eps))
-    weight = np.where(seen.reshape(g, count), weight, 0.0) / count
+    valid = which >= 0
+    seen = seen.reshape(g, count)
+    mixed = (seen & valid).any(axis=1) & (~seen & valid).any(axis=1)
+    weight = np.where(seen, weight, 0.0) / count
     out = np.zeros((g,) + em["exitance"].shape[1:])
     _add_direct(which, weight, em["exitance"], out)
-    return out
+    return out, mixed
 
 
 @numba.njit(cache=True)
@@ -340,13 +371,15 @@ def _add_hits(hit, dirs, normal, table, rays, out):
 
 def gather_colours(colours: list[np.ndarray], diced, patches: shoot.Patches,
                    emission: np.ndarray, lights: list, values: np.ndarray, *, rays: int,
-                   direct: int, seed: int, engine: str = "embree") -> dict:
+                   direct: int, seed: int, engine: str = "embree",
+                   parent: np.ndarray | None = None) -> dict:
     """Replace the averaged vertex colours by gathered ones where they can be gathered.
 
     colours : per polygon (v, 2, k, 3), the averaged colours (changed in place)
     values  : (2, n, k, 3) the patches' radiosity (lm/m^2) to gather from
     lights  : the point-like and daylight emitters; their circuits keep the
         averaged colours
+    parent  : where the mesh was refined, the shot patch of each of diced's patches
     Returns counts: points gathered and rays cast.
     """
     k = emission.shape[2]
@@ -355,7 +388,7 @@ def gather_colours(colours: list[np.ndarray], diced, patches: shoot.Patches,
     for light in lights:
         mine[light.circuit] = False
     lit = np.any(values[:, :, mine] > 0, axis=(2, 3))
-    position, normal, side, polygon, vertex = gather_points(diced, patches, lit)
+    position, normal, side, polygon, vertex = gather_points(diced, patches, lit, parent)
     if not mine.any() or not len(position):
         return {"points": 0, "rays": 0}
     rng = np.random.default_rng([seed, 0x6A7E])
@@ -364,7 +397,7 @@ def gather_colours(colours: list[np.ndarray], diced, patches: shoot.Patches,
                         direct=direct, rng=rng, engine=engine)
     # The polygon's own exitance, averaged as before (uniform over an emitter)
     starts = np.concatenate([[0], np.cumsum([len(d.patches) for d in diced])]).astype(np.int64)
-    first = starts[polygon]
+    first = starts[polygon] if parent is None else parent[starts[polygon]]
     rho = patches.rho[side, first]                                    # (g, 3)
     glowing = np.flatnonzero(np.any(exitance[side, first][:, mine] > 0, axis=(1, 2)))
     # rho E + own exitance, made in the irradiance's array (the own term is zero

@@ -24,7 +24,8 @@ from formats import circuit, jsonl, patch, poly, sc
 from walklib import cli
 from walklib.dxf.units import MAX_HEIGHT
 from walklib.geom.polygon import polygon_areas
-from walklib.lighting import daylight, dice, emitters, estimate, gather, resample, shoot
+from walklib.lighting import (daylight, dice, emitters, estimate, gather, refine,
+                              resample, shoot)
 from walklib.lighting.accuracy import capped_size
 from walklib.lighting.shoot import luminance_per_circuit
 
@@ -237,7 +238,8 @@ def build_patches(pf: poly.PolyFile, scf: sc.ScFile, diced: list[dice.Diced]):
 
 def emission_of(pf: poly.PolyFile, cf: circuit.CircuitFile, chosen: list[circuit.Circuit],
                 patches: shoot.Patches, owner: np.ndarray, rays: float, msgs, *,
-                seed: int = 1, engine: str = "embree", stream: int = 0):
+                seed: int = 1, engine: str = "embree", stream: int = 0,
+                area_only: bool = False):
     """The power each patch side emits and the point-like lights, per chosen circuit.
 
     An area emitter emits from the side of its polygons that the .circuit
@@ -246,6 +248,7 @@ def emission_of(pf: poly.PolyFile, cf: circuit.CircuitFile, chosen: list[circuit
     outside their apertures (walklib/lighting/daylight.py), sampled with
     `seed`; stream > 0 samples the point-like emitters' directions
     independently of stream 0 (the second half of a two-half solution).
+    area_only leaves out the point-like and daylight emitters (their lights: []).
     Returns (emission (2, n, k, 3) float lm, lights list of shoot.PointLight).
     """
     slot = {c.id: k for k, c in enumerate(chosen)}
@@ -258,9 +261,10 @@ def emission_of(pf: poly.PolyFile, cf: circuit.CircuitFile, chosen: list[circuit
         if e.circuit not in slot:
             continue
         if e.type in daylight.KINDS:
-            sunlit.append(e)
+            if not area_only:
+                sunlit.append(e)
             continue
-        if e.lumens <= 0:
+        if e.lumens <= 0 or (area_only and e.type != "area"):
             continue
         power = emitters.rgb_power(e.lumens, e.color)
         if e.type == "area":
@@ -332,7 +336,8 @@ def radiosity(pf: poly.PolyFile, scf: sc.ScFile, cf: circuit.CircuitFile, *,
               max_rays: int = 0, batch: float = 0.25, ambient: bool = False, seed: int = 1,
               engine: str = "embree", provenance: list | None = None, msgs=None,
               jobs: int = 1, gather_rays: int = 0, gather_direct: int = 64,
-              grade: float = 0.0, halves: bool = False):
+              grade: float = 0.0, halves: bool = False, refine_depth: int = 0,
+              refine_tol: float = 0.02):
     """Dice, shoot and package the solution: (patch.PatchFile, shoot.Solution).
 
     gather_rays > 0 gathers the last bounce at the vertices (walklib/lighting/gather.py)
@@ -342,13 +347,30 @@ def radiosity(pf: poly.PolyFile, scf: sc.ScFile, cf: circuit.CircuitFile, *,
     (walklib/lighting/dice.py). halves solves twice
     with independent samples, half the rays each (seeds seed and seed + HALF_SEED),
     writes their mean and estimates its error (walklib/lighting/estimate.py):
-    the header's solver.error and sol.stats["error"].
+    the header's solver.error and sol.stats["error"]. refine_depth > 0 (with
+    gathering) splits the patches where the interpolated light misses the light
+    gathered at their centres by more than refine_tol, up to that many times
+    (walklib/lighting/refine.py).
     """
     msgs = msgs or cli.Messages("radiosity", quiet=True)
     chosen = list(cf.circuits) if chosen is None else chosen
     t0 = time.perf_counter()
     diced = dice_model(pf, patch_size, jobs, msgs, grade)
     patches, owner = build_patches(pf, scf, diced)
+    tr = time.perf_counter()
+    # The mesh the display shows: the shot patches, split where the direct
+    # light of every circuit's area emitters needs it (walklib/lighting/refine.py)
+    if refine_depth > 0 and gather_rays > 0:
+        every, _ = emission_of(pf, cf, list(cf.circuits), patches, owner, 0,
+                               cli.Messages("radiosity", quiet=True), area_only=True)
+        mesh = refine.refine(diced, patches, every, direct=gather_direct, seed=seed,
+                             tol=refine_tol, depth=refine_depth,
+                             budget=max(4000, len(patches) // 10), engine=engine)
+        del every
+    else:
+        mesh = refine.identity(diced, patches)
+    shown = mesh.diced
+    refine_s = time.perf_counter() - tr
     parts = 2 if halves else 1
     bar = _Progress(msgs)
     t1 = time.perf_counter()
@@ -372,15 +394,15 @@ def radiosity(pf: poly.PolyFile, scf: sc.ScFile, cf: circuit.CircuitFile, *,
         if amb is not None:
             values = values + amb
         # Both sides resampled at once: (n, 2, k, 3) per patch
-        colours = resample.resample_many([len(d.vertices) for d in diced],
-                                         [d.patches for d in diced],
-                                         values.transpose(1, 0, 2, 3), patches.area)
+        colours = resample.resample_many([len(d.vertices) for d in shown],
+                                         [d.patches for d in shown],
+                                         values.transpose(1, 0, 2, 3)[mesh.parent], mesh.area)
         tg = time.perf_counter()
         if gather_rays > 0:
             sol.stats["gather"] = gather.gather_colours(
-                colours, diced, patches, emission, lights, values,
+                colours, shown, patches, emission, lights, values,
                 rays=max(1, gather_rays // parts), direct=max(1, gather_direct // parts),
-                seed=seed_h, engine=engine)
+                seed=seed_h, engine=engine, parent=mesh.parent)
         gather_s += time.perf_counter() - tg
         solved.append((sol, values, amb, colours))
     bar.close()
@@ -392,18 +414,21 @@ def radiosity(pf: poly.PolyFile, scf: sc.ScFile, cf: circuit.CircuitFile, *,
         sol, values, amb, colours = _mean_of_halves(solved)
         del solved
         sol.stats["error"] = estimate.estimate(
-            diced, patches, emission, lights, values, amb, noise, colours,
-            rays=gather_rays, direct=gather_direct, seed=seed, engine=engine)
+            shown, patches, emission, lights, values, amb, noise, colours,
+            rays=gather_rays, direct=gather_direct, seed=seed, engine=engine,
+            parent=mesh.parent, area=mesh.area)
         del noise
+    if mesh.stats["tested"]:
+        sol.stats["refine"] = mesh.stats
     t3 = time.perf_counter()
     sol.stats["emitted"] = lit
     sol.stats["reflected"] = reflected_per_circuit(patches, emission, sol)
     # Package the patches per polygon with their vertex colours
-    starts = np.concatenate([[0], np.cumsum([len(d.patches) for d in diced])])
+    starts = np.concatenate([[0], np.cumsum([len(d.patches) for d in shown])])
     records = []
-    for i, (p, d) in enumerate(zip(pf.polygons, diced)):
-        sl = slice(starts[i], starts[i + 1])
-        sides = {"front": values[0, sl], "back": values[1, sl]}
+    for i, (p, d) in enumerate(zip(pf.polygons, shown)):
+        rows = mesh.parent[starts[i]:starts[i + 1]]
+        sides = {"front": values[0, rows], "back": values[1, rows]}
         vc = {"front": colours[i][:, 0], "back": colours[i][:, 1]}
         records.append(patch.PatchPolygon(p.id, d.vertices, d.patches, sides, vc))
     records.sort(key=lambda r: r.polygon)
@@ -416,12 +441,15 @@ def radiosity(pf: poly.PolyFile, scf: sc.ScFile, cf: circuit.CircuitFile, *,
         solver["grade"] = float(grade)
     if halves:
         solver["error"] = error_header(sol.stats["error"])
-    counts = {"patches": len(patches), "polygons": len(pf.polygons)}
+    if refine_depth > 0 and gather_rays > 0:
+        solver.update(refine=int(refine_depth), refine_tol=float(refine_tol))
+    counts = {"patches": int(starts[-1]), "polygons": len(pf.polygons)}
     pfile = patch.PatchFile(pf.units, 1, [{"id": c.id, "name": c.name} for c in chosen],
                             patch_size, ["front", "back"], records, provenance or [],
                             solver, counts)
     # Wall time of each phase (for the summary; not written to the file)
-    sol.stats["phase_s"] = {"dice": t1 - t0, "shoot": t2 - t1 - gather_s, "gather": gather_s,
+    sol.stats["phase_s"] = {"dice": t1 - t0 - refine_s, "refine": refine_s,
+                            "shoot": t2 - t1 - gather_s, "gather": gather_s,
                             "estimate": t3 - t2, "package": time.perf_counter() - t3}
     return pfile, sol
 

@@ -162,9 +162,14 @@ def values_at(pfile: patch.PatchFile, pf: poly.PolyFile, scf: sc.ScFile, sites: 
             # Project on the plane's two largest axes
             axes = np.argsort(-np.abs(polygon.normal))[1:]
             p2 = s.position[axes]
+            flat = rec.vertices[:, axes]
+            slack = 1e-9 * size
             for k, ids in enumerate(rec.patches):
                 corners = list(ids) + [ids[-1]] * (4 - len(ids))
-                uv = _locate(p2, rec.vertices[corners][:, axes])
+                q = flat[corners]
+                if (p2 < q.min(axis=0) - slack).any() or (p2 > q.max(axis=0) + slack).any():
+                    continue
+                uv = _locate(p2, q)
                 if uv is None:
                     continue
                 u, v = uv
