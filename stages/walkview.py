@@ -41,7 +41,12 @@ DESCRIPTION
       cameras, circuit levels and refinement schedule; a key takes over.
 
     The page's window.walk object lets scripts drive it (tests do): pose,
-    path frames, captures and a frame-time benchmark.
+    path frames, captures and frame-time benchmarks (drawn frames alone,
+    and frames shown in the page).
+
+    Without a GPU (Chromium's software WebGL, SwiftShader), start the
+    browser with --disable-gpu-compositing: the page is then composited in
+    software, about 15 ms a frame less than through SwiftShader.
 
 OPTIONS
 

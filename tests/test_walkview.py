@@ -43,8 +43,11 @@ from walklib.display.viewer import Settings, Viewer, camera_at
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CHROMIUM = os.environ.get("CHROMIUM", "/usr/bin/chromium")
-# Software WebGL (SwiftShader) in a headless browser without a GPU
-CHROMIUM_ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist"]
+# Software WebGL (SwiftShader) in a headless browser without a GPU; the page composited in
+# software (Skia), which costs a shown frame about 15 ms less of the GPU process's time
+# than compositing through SwiftShader
+CHROMIUM_ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist",
+                 "--disable-gpu-compositing"]
 MEAN_BOUND, RMS_BOUND, FAIL_AT, FAIL_SHARE = 0.002, 0.02, 0.1, 0.002
 
 # One browser for the module: its tests go to one test process (make test: --dist loadgroup)
@@ -391,6 +394,37 @@ def _hits(mesh: refine.Mesh, origin: np.ndarray, direction: np.ndarray) -> np.nd
     return t[ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0)]
 
 
+def _gpu_seconds() -> float:
+    """CPU time (user + system) so far of the GPU processes of the browsers this process
+    started: where SwiftShader draws, so less sensitive than wall time to other load."""
+    total, tick = 0.0, os.sysconf("SC_CLK_TCK")
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            with open(f"/proc/{pid}/cmdline", "rb") as f:
+                if b"--type=gpu-process" not in f.read():
+                    continue
+            ancestor = pid
+            while ancestor not in ("0", "1", str(os.getpid())):
+                with open(f"/proc/{ancestor}/stat") as f:
+                    ancestor = f.read().rsplit(")", 1)[1].split()[1]
+            if ancestor != str(os.getpid()):
+                continue
+            with open(f"/proc/{pid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+            total += (int(fields[11]) + int(fields[12])) / tick
+        except (OSError, IndexError):
+            continue
+    return total
+
+
+def _timed(page, script: str) -> dict:
+    """The page's figures for script, with the GPU process's CPU ms a frame added."""
+    before = _gpu_seconds()
+    result = page.evaluate(script)
+    result["gpu_ms"] = 1000 * (_gpu_seconds() - before) / result["frames"]
+    return result
+
+
 @pytest.mark.slow
 def test_frame_time_over_300_frames_with_and_without_pvs(page, office):
     """Reports (never asserts) the frame time at 1280x720: 300 moving path frames with and
@@ -402,17 +436,28 @@ def test_frame_time_over_300_frames_with_and_without_pvs(page, office):
     stop = next(s.frame for s in states if s.level)
     refining = next(s.frame for s in states[stop:] if not s.level) - stop
     page.evaluate("async () => { await window.walk.resize(1280, 720); }")
+    load = os.getloadavg()[0]
     try:
-        culled = page.evaluate(f"() => window.walk.bench(300, {{pvs: true, from: {start}}})")
-        whole = page.evaluate(f"() => window.walk.bench(300, {{pvs: false, from: {start}}})")
-        still = page.evaluate(f"() => window.walk.bench({refining}, {{from: {stop}}})")
+        culled = _timed(page, f"() => window.walk.bench(300, {{pvs: true, from: {start}}})")
+        whole = _timed(page, f"() => window.walk.bench(300, {{pvs: false, from: {start}}})")
+        still = _timed(page, f"() => window.walk.bench({refining}, {{from: {stop}}})")
+        shown = _timed(page, f"() => window.walk.shown(300, {{pvs: true, from: {start}}})")
     finally:
         page.evaluate("async () => { await window.walk.resize(640, 480); }")
     assert culled["triangles"] < whole["triangles"]
-    assert culled["ms"] > 0 and whole["ms"] > 0 and still["ms"] > 0
+    assert shown["triangles"] == culled["triangles"]
+    # one draw call a moving frame, the page's own work a small part of it
+    assert culled["calls"] == whole["calls"] == 1
+    assert culled["ms"] > 0 and whole["ms"] > 0 and still["ms"] > 0 and shown["ms"] > 0
+
+    def figures(r):
+        return f"{r['ms']:.1f} ms ({r['fps']:.1f} fps, {r['gpu_ms']:.1f} ms of the GPU process's CPU time)"
+
     warnings.warn(f"walkview frame time, office at 1280x720 over 300 path frames (software "
-                  f"WebGL): {culled['ms']:.1f} ms ({culled['fps']:.1f} fps, "
-                  f"{culled['triangles']:.0f} triangles) with PVS culling, {whole['ms']:.1f} ms "
-                  f"({whole['fps']:.1f} fps, {whole['triangles']:.0f} triangles) without; "
-                  f"standing still, {still['ms']:.1f} ms ({still['fps']:.1f} fps) over the "
-                  f"{refining} frames of a stop's blend and anti-aliasing", stacklevel=1)
+                  f"WebGL, load average {load:.1f}): {figures(culled)} with PVS culling, "
+                  f"{culled['triangles']:.0f} triangles in {culled['calls']:.0f} draw call, "
+                  f"{culled['issuedMs']:.1f} ms of it the page's; {figures(whole)} without, "
+                  f"{whole['triangles']:.0f} triangles; shown in the page (composited), "
+                  f"{figures(shown)} with PVS culling; standing still, {still['ms']:.1f} ms "
+                  f"({still['fps']:.1f} fps) over the {refining} frames of a stop's blend and "
+                  f"anti-aliasing", stacklevel=1)

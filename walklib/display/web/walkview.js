@@ -906,15 +906,57 @@ function bench(frames, options = {}) {
       options.samples ?? 1));
   frame(options.from ?? 0);   // shaders compiled, buffers uploaded
   gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, pixel);
+  // the page's own work a frame (issuing the draw calls) apart from the wait for the GPU
+  // process to finish them; the draw calls a frame and the shader programs (three.js's
+  // counts)
+  renderer.info.autoReset = false;
+  let issued = 0, calls = 0;
   const t0 = performance.now();
   for (let i = 0; i < frames; i++) {
+    renderer.info.reset();
+    const t1 = performance.now();
     const info = frame((options.from ?? 0) + i);
+    issued += performance.now() - t1;
     gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, pixel);
     triangles += info.drawn;
+    calls += renderer.info.render.calls;
   }
   const ms = (performance.now() - t0) / frames;
+  renderer.info.autoReset = true;
   state.pvs = saved;
-  return { frames, ms, fps: 1000 / ms, triangles: triangles / frames, pvs: options.pvs ?? true };
+  return { frames, ms, fps: 1000 / ms, triangles: triangles / frames, pvs: options.pvs ?? true,
+    issuedMs: issued / frames, finishMs: ms - issued / frames, calls: calls / frames,
+    programs: renderer.info.programs.length };
+}
+
+function shown(frames, options = {}) {
+  // Mean time a frame (the page's frame rate) over `frames` moving frames along the path
+  // from frame options.from (0), drawn one per animation frame as the page's loop draws
+  // them, so that each is composited into the page too; options.pvs false draws the
+  // whole model
+  const saved = { pvs: state.pvs, frozen: state.frozen }, from = options.from ?? 0;
+  state.pvs = options.pvs ?? true;
+  state.frozen = true;
+  const frame = (i) => (state.path
+    ? showPathFrame((from + i) % state.path.frames.length, 0, 1)
+    : drawFrame(walkCamera, [state.eye.x, state.eye.y, state.eye.z], 0, 1));
+  return new Promise((done) => {
+    let i = -3, t0 = 0, triangles = 0;   // three frames to settle first
+    const step = (now) => {
+      if (i === 0) t0 = now;
+      if (i === frames) {
+        Object.assign(state, saved);
+        const ms = (now - t0) / frames;
+        done({ frames, ms, fps: 1000 / ms, triangles: triangles / frames, pvs: options.pvs ?? true });
+        return;
+      }
+      const info = frame(Math.max(i, 0));
+      if (i >= 0) triangles += info.drawn;
+      i++;
+      requestAnimationFrame(step);
+    };
+    requestAnimationFrame(step);
+  });
 }
 
 async function start() {
@@ -945,6 +987,7 @@ window.walk = {
   capture() { state.redraw(); return canvas.toDataURL("image/png"); },
   info: () => state.info,
   bench,
+  shown,
   levels: () => state.model.levels.slice(),
   circuits: () => state.model.ex.circuits.map((c) => c.name),
 };
