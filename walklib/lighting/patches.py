@@ -363,9 +363,9 @@ def radiosity(pf: poly.PolyFile, scf: sc.ScFile, cf: circuit.CircuitFile, *,
     if refine_depth > 0 and gather_rays > 0:
         every, _ = emission_of(pf, cf, list(cf.circuits), patches, owner, 0,
                                cli.Messages("radiosity", quiet=True), area_only=True)
-        mesh = refine.refine(diced, patches, every, direct=gather_direct, seed=seed,
-                             tol=refine_tol, depth=refine_depth,
-                             budget=max(4000, len(patches) // 10), engine=engine)
+        mesh = refine.refine(diced, patches, every, direct=gather_direct, tol=refine_tol,
+                             depth=refine_depth, budget=max(4000, len(patches) // 10),
+                             engine=engine)
         del every
     else:
         mesh = refine.identity(diced, patches)

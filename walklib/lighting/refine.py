@@ -28,12 +28,14 @@ of the refined mesh keep their shot patch (`parent`): its value is their
 own, and the vertex gather reads the shot solution as before.
 
 The test uses every circuit's area emitters, whichever circuits are being
-solved, with its own random numbers (drawn from the seed alone): shards
-that solve different circuits (--circuits) refine the same mesh, so their
-files merge. At most `budget` candidates are tested in all, the greatest
-contrast first: each level may take its share of what is left (what is
-left over the levels still to come, and at least LEVEL_SHARE of it), so
-that a large model's cost stays bounded and every level gets some.
+solved, with random numbers of its own, the same whatever the seed: the
+mesh depends on the model and its emitters alone, so shards that solve
+different circuits (--circuits) refine the same mesh and merge, and two
+seeds' files differ in their light only. At most `budget` candidates are
+tested in all, the greatest contrast first: each level may take its share
+of what is left (what is left over the levels still to come, and at least
+LEVEL_SHARE of it), so that a large model's cost stays bounded and every
+level gets some.
 """
 from __future__ import annotations
 
@@ -105,7 +107,7 @@ def identity(diced, patches: shoot.Patches) -> Refined:
                    {"tested": [], "split": [], "added": []})
 
 
-def refine(diced, patches: shoot.Patches, emission: np.ndarray, *, direct: int, seed: int,
+def refine(diced, patches: shoot.Patches, emission: np.ndarray, *, direct: int,
            tol: float, depth: int, budget: int, engine: str = "embree") -> Refined:
     """Refine the mesh where interpolation misses the direct light (module docstring).
 
@@ -113,13 +115,13 @@ def refine(diced, patches: shoot.Patches, emission: np.ndarray, *, direct: int, 
                patches.py's emission_of with area_only)
     direct   : shadow rays a point
     """
-    em = gather._emitters(patches, emission)
+    em = gather._emitters(patches, emission) if emission.shape[2] else None
     if depth <= 0 or em is None or direct <= 0:
         return identity(diced, patches)
     starts = np.concatenate([[0], np.cumsum([len(d.patches) for d in diced])]).astype(np.int64)
     caster = shoot.Caster(patches, engine)
     eps = shoot.OFFSET * caster.size
-    rng = np.random.default_rng([seed, 0x5B1D])
+    rng = np.random.default_rng(0x5B1D)
     glows = np.any(emission > 0, axis=(2, 3))                              # (2, n)
     # The sides that reflect and do not glow: their light is what shadows shape
     sides = (patches.rho.max(axis=2) > 0) & ~glows
