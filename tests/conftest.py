@@ -94,6 +94,16 @@ def build(folder: str, name: str, ext: str) -> str:
     return stem
 
 
+def written_chain(folder: str, name: str, write, ext: str) -> str:
+    """Build FOLDER/NAME/NAME.EXT from what write(FOLDER/NAME) writes (NAME.dxf and the
+    files its steps read: .scmap, .lum); return the stem."""
+    here = os.path.join(folder, name)
+    os.makedirs(here, exist_ok=True)
+    if not os.path.exists(os.path.join(here, name + ".dxf")):
+        write(here)
+    return build(folder, name, ext)
+
+
 @pytest.fixture(scope="session")
 def sample_chain(tmp_path_factory, worker_id):
     """sample_chain(NAME, UPTO) -> stem of samples/NAME's chain built up to .UPTO."""

@@ -10,7 +10,7 @@ from formats import circuit, patch, poly, sc
 from formats.area import polygon_area
 from samples.wardroom import generate as wardroom
 from samples.wardroom import partitions
-from stages import dxf2circuit, dxf2poly, dxf2sc, radiosity
+from stages import radiosity
 from walklib import cli
 from walklib.lighting import gather, patches
 from walklib.measure import ward
@@ -19,26 +19,18 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 WARD = os.path.join(HERE, "..", "samples", "wardroom")
 
 
-def _chain(folder, write) -> str:
-    stem = write(str(folder))
-    assert dxf2poly.main(["-q", "--map", stem + ".scmap", stem + ".dxf", "-o",
-                          stem + ".poly"]) == 0
-    assert dxf2sc.main(["-q", "--map", stem + ".scmap", stem + ".dxf", stem + ".poly", "-o",
-                        stem + ".sc"]) == 0
-    assert dxf2circuit.main(["-q", "--schedule", stem + ".lum", stem + ".dxf", stem + ".poly",
-                             stem + ".sc", "-o", stem + ".circuit"]) == 0
-    return stem
+def _scene(folder, name: str) -> str:
+    """The chain of a partitions scene to its .circuit, in folder."""
+    from conftest import written_chain
+    return written_chain(str(folder), name,
+                         lambda here: partitions.generate_scene(here, partitions.SCENES[name]),
+                         "circuit")
 
 
 @pytest.fixture(scope="module")
 def stub(tmp_path_factory):
     """The free-standing partition's chain to its .circuit."""
-    scene = partitions.SCENES["ward-stub"]
-
-    def write(folder):
-        partitions.generate_scene(folder, scene)
-        return os.path.join(folder, scene.name)
-    return _chain(tmp_path_factory.mktemp("stub"), write)
+    return _scene(tmp_path_factory.mktemp("stub"), "ward-stub")
 
 
 def _model(stem):
@@ -117,7 +109,8 @@ def test_the_default_follows_the_shadow_edges_to_the_reference(stub, tmp_path):
 def test_smooth_light_is_hardly_refined(tmp_path):
     """Ward's undivided room has no shadow edge: refinement splits few of its patches
     (measured: 6 of 2,965 at the default)."""
-    stem = _chain(tmp_path, lambda f: (wardroom.generate(f), os.path.join(f, "wardroom"))[1])
+    from conftest import written_chain
+    stem = written_chain(str(tmp_path), "wardroom", wardroom.generate, "circuit")
     pf, scf, cf = _model(stem)
     pfile, sol = patches.radiosity(pf, scf, cf, patch_size=patches.parse_length("14in", "m"),
                                    rays=1e5, gather_rays=64, gather_direct=64, grade=0.5,
@@ -147,12 +140,7 @@ def test_a_point_in_a_penumbra_is_sampled_again(tmp_path):
     """Its visibility is all the noise there is: the second look with PENUMBRA times the
     shadow rays cuts the spread over seeds (door scene, the far edge of the light
     through the doorway)."""
-    scene = partitions.SCENES["ward-door"]
-
-    def write(folder):
-        partitions.generate_scene(folder, scene)
-        return os.path.join(folder, scene.name)
-    stem = _chain(tmp_path, write)
+    stem = _scene(tmp_path, "ward-door")
     pf, scf, cf = _model(stem)
     diced = patches.dice_model(pf, 0.5)
     pt, owner = patches.build_patches(pf, scf, diced)

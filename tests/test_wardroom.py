@@ -7,7 +7,6 @@ import pytest
 
 from formats import circuit, poly, sc
 from samples.wardroom import generate
-from stages import dxf2circuit, dxf2poly, dxf2sc
 from walklib.lighting import accuracy, patches
 from walklib.measure import ward
 
@@ -18,15 +17,9 @@ REFERENCE = os.path.join(HERE, "..", "samples", "wardroom", "reference.jsonl")
 @pytest.fixture(scope="module")
 def room(tmp_path_factory):
     """The sample's chain to its .circuit, and its reference."""
-    out = tmp_path_factory.mktemp("wardroom")
-    generate.generate(str(out))
-    stem = str(out / "wardroom")
-    assert dxf2poly.main(["-q", "--map", stem + ".scmap", stem + ".dxf", "-o",
-                          stem + ".poly"]) == 0
-    assert dxf2sc.main(["-q", "--map", stem + ".scmap", stem + ".dxf", stem + ".poly", "-o",
-                        stem + ".sc"]) == 0
-    assert dxf2circuit.main(["-q", "--schedule", stem + ".lum", stem + ".dxf", stem + ".poly",
-                             stem + ".sc", "-o", stem + ".circuit"]) == 0
+    from conftest import written_chain
+    stem = written_chain(str(tmp_path_factory.mktemp("wardroom")), "wardroom",
+                         generate.generate, "circuit")
     model = (poly.read(stem + ".poly"), sc.read(stem + ".sc"), circuit.read(stem + ".circuit"))
     return model, ward.read_reference(REFERENCE)
 
