@@ -45,8 +45,9 @@ DESCRIPTION
     test uses every circuit's area emitters, so shards (--circuits) refine
     the same mesh and merge. On the Ward room divided by partitions
     (samples/wardroom/partitions.py, make bench-shadows) the default puts
-    the points across the shadow edges within about 4 to 8% of the Mitsuba
-    reference where the unrefined mesh was 25% to 260% off. On a model so large that
+    every point within 3 to 4% of the Mitsuba reference beside a partition
+    (25% unrefined) and within 13% beside a doorway (260% unrefined; fine:
+    5%). On a model so large that
     the draft or default patch size would make more patches than the
     preset allows (20,000 and 40,000), the patch size grows until it does
     not and stderr says so; the error estimate says what that costs.
