@@ -47,10 +47,10 @@ DESCRIPTION
     (samples/wardroom/partitions.py, make bench-shadows) the default puts
     every point within 3 to 4% of the Mitsuba reference beside a partition
     (25% unrefined) and within 13% beside a doorway (260% unrefined; fine:
-    5%). On a model so large that
-    the draft or default patch size would make more patches than the
-    preset allows (20,000 and 40,000), the patch size grows until it does
-    not and stderr says so; the error estimate says what that costs.
+    5%). On a model so large that the draft or default patch size would
+    make more patches than the preset allows (20,000 and 40,000), the
+    patch size grows until it does not and stderr says so; the error
+    estimate says what that costs.
 
     Error estimate. By default (--estimate on) the model is solved twice,
     with independent samples and half the rays each, and the file holds the
