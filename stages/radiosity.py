@@ -47,7 +47,11 @@ DESCRIPTION
     (samples/wardroom/partitions.py, make bench-shadows) the default puts
     every point within 3 to 4% of the Mitsuba reference beside a partition
     (25% unrefined) and within 13% beside a doorway (260% unrefined; fine:
-    5%). On a model so large that the draft or default patch size would
+    5%). Draft and default refine models of up to 20,000 patches (the
+    test's cost grows with the model and its emitters: on the office
+    sample, 37,000 patches and 20 circuits, --refine 3 took its radiosity
+    from about 90 to 250 s of CPU); --refine N refines any model. On a
+    model so large that the draft or default patch size would
     make more patches than the preset allows (20,000 and 40,000), the
     patch size grows until it does not and stderr says so; the error
     estimate says what that costs.
@@ -270,6 +274,11 @@ def _work(args, msgs) -> None:
     patches, need = check_memory(pf, size, len(chosen), budget, size_text, grade)
     msgs.info(f"about {patches:.3g} patches, {need / 2 ** 30:.2g} GiB expected "
               f"(budget {budget / 2 ** 30:.3g} GiB)")
+    if args.refine is None and refine_depth > 0 and patches > preset.max_refine_patches:
+        refine_depth = 0
+        msgs.info(f"--accuracy {args.accuracy}: no refinement at shadow edges on about "
+                  f"{patches:.3g} patches (more than {preset.max_refine_patches:.3g}; "
+                  "--refine N asks for it)")
     provenance = cli.chain_provenance([pf.provenance, scf.provenance, cf.provenance],
                                       cli.provenance_entry(PROG, args.argv, inputs))
     started = time.perf_counter()

@@ -26,7 +26,10 @@ rays whatever the model), so draft and default cap them: on a model so
 large that their patch size would give more than `max_patches` (by
 walklib/lighting/patches.py's estimate from the polygons alone), the patch
 size grows until it does not, and the run's error estimate says what that
-costs. A --patch-size given on the command line is taken as it is.
+costs. A --patch-size given on the command line is taken as it is. Draft and
+default refine the mesh at shadow edges only on models of up to
+`max_refine_patches` estimated patches: the test's cost grows with the
+model and its emitters (a --refine given is taken as it is).
 """
 from __future__ import annotations
 
@@ -51,12 +54,14 @@ class Preset:
     ambient: bool = True
     halves: bool = True
     max_patches: float = math.inf
+    max_refine_patches: float = math.inf
 
 
 PRESETS = {
-    "draft": Preset("30in", 2e5, 0.01, 256, 16, refine=2, refine_tol=0.04, max_patches=2e4),
+    "draft": Preset("30in", 2e5, 0.01, 256, 16, refine=2, refine_tol=0.04, max_patches=2e4,
+                    max_refine_patches=2e4),
     "default": Preset("14in", 1e6, 0.002, 1024, 64, refine=3, refine_tol=0.02,
-                      max_patches=4e4),
+                      max_patches=4e4, max_refine_patches=2e4),
     "fine": Preset("8in", 4e6, 0.001, 4096, 256, refine=4, refine_tol=0.01),
 }
 
