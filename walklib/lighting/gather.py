@@ -49,6 +49,26 @@ NUDGE = 1e-3          # a vertex moves this fraction of its patches' size into i
 PENUMBRA = 64         # a point in a penumbra is sampled again with this many times the shadow rays
 
 
+def nudged(d):
+    """Where a polygon's vertices are gathered: each moved towards the mean of its
+    patches' centres by NUDGE of their distance. Returns (positions (v, 3), used (v,)
+    bool: the vertex is a corner of some patch, and the corners' vertex and patch
+    indices (c,) int)."""
+    ids = d.patches
+    sizes = np.fromiter((len(p) for p in ids), np.int64, len(ids))
+    corner_vertex = np.fromiter((v for p in ids for v in p), np.int64, int(sizes.sum()))
+    corner_patch = np.repeat(np.arange(len(ids)), sizes)
+    centre = np.zeros((len(ids), 3))
+    np.add.at(centre, corner_patch, d.vertices[corner_vertex])
+    centre /= sizes[:, None]
+    toward = np.zeros((len(d.vertices), 3))
+    count = np.zeros(len(d.vertices))
+    np.add.at(toward, corner_vertex, centre[corner_patch] - d.vertices[corner_vertex])
+    np.add.at(count, corner_vertex, 1.0)
+    at = d.vertices + NUDGE * toward / np.maximum(count, 1.0)[:, None]
+    return at, count > 0, corner_vertex, corner_patch
+
+
 def gather_points(diced, patches: shoot.Patches, lit: np.ndarray,
                   parent: np.ndarray | None = None):
     """Where to gather: every vertex of every lit, reflecting polygon side.
@@ -67,20 +87,7 @@ def gather_points(diced, patches: shoot.Patches, lit: np.ndarray,
         if starts[i] == starts[i + 1]:
             continue
         first = starts[i] if parent is None else parent[starts[i]]
-        ids = d.patches
-        sizes = np.fromiter((len(p) for p in ids), np.int64, len(ids))
-        corner_vertex = np.fromiter((v for p in ids for v in p), np.int64, int(sizes.sum()))
-        corner_patch = np.repeat(np.arange(len(ids)), sizes)
-        centre = np.zeros((len(ids), 3))
-        np.add.at(centre, corner_patch, d.vertices[corner_vertex])
-        centre /= sizes[:, None]
-        # Per vertex: towards the mean of its patches' centres, by NUDGE of their distance
-        toward = np.zeros((len(d.vertices), 3))
-        count = np.zeros(len(d.vertices))
-        np.add.at(toward, corner_vertex, centre[corner_patch] - d.vertices[corner_vertex])
-        np.add.at(count, corner_vertex, 1.0)
-        used = count > 0
-        at = d.vertices + NUDGE * toward / np.maximum(count, 1.0)[:, None]
+        at, used, corner_vertex, corner_patch = nudged(d)
         normal = patches.normal[first]
         for s in (0, 1):
             rho = patches.rho[s, first]

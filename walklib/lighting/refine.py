@@ -149,7 +149,7 @@ def refine(diced, patches: shoot.Patches, emission: np.ndarray, *, direct: int,
         mesh.append(_Poly(d, np.zeros((len(d.vertices), 2, emission.shape[2], 2))))
         if not side_of[i].any():
             continue
-        at = _nudged(d)
+        at = gather.nudged(d)[0]
         normal = patches.normal[starts[i]]
         for s in np.flatnonzero(side_of[i]):
             pos.append(at)
@@ -166,9 +166,9 @@ def refine(diced, patches: shoot.Patches, emission: np.ndarray, *, direct: int,
     # Each circuit's mean direct light where it has any: errors are relative to FLOOR
     # of it at least
     mean = got.mean(axis=2)
-    lit = mean > 0
-    floor = FLOOR * np.divide((mean * lit).sum(axis=0), lit.sum(axis=0),
-                              out=np.zeros(mean.shape[1]), where=lit.any(axis=0))
+    lit = (mean > 0).sum(axis=0)
+    floor = FLOOR * np.divide(mean.sum(axis=0), lit, out=np.zeros(mean.shape[1]),
+                              where=lit > 0)
     ctx = (patches, starts, side_of, floor, light_at)
     for level in range(depth):
         left = budget - sum(stats["tested"])
@@ -182,18 +182,6 @@ def refine(diced, patches: shoot.Patches, emission: np.ndarray, *, direct: int,
         if not split:
             break
     return _close(mesh, starts, stats)
-
-
-def _nudged(d: dice.Diced) -> np.ndarray:
-    """The vertices moved into their polygon by gather.NUDGE of the way to the mean
-    of their patches' centres (as the gather moves them)."""
-    toward = np.zeros_like(d.vertices, dtype=float)
-    count = np.zeros(len(d.vertices))
-    for ids in d.patches:
-        centre = d.vertices[ids].mean(axis=0)
-        toward[ids] += centre - d.vertices[ids]
-        count[ids] += 1
-    return d.vertices + gather.NUDGE * toward / np.maximum(count, 1.0)[:, None]
 
 
 def _level(mesh, ctx, level, tol, budget):
