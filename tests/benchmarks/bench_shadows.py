@@ -60,6 +60,10 @@ def main() -> int:
     ap.add_argument("--out", default="build/bench")
     ap.add_argument("--seed", type=int, default=1)
     args = ap.parse_args()
+    unknown = [s for s in args.stems if os.path.basename(s) not in partitions.SCENES]
+    if unknown:
+        ap.error(f"{unknown[0]}: not a scene of samples/wardroom/partitions.py "
+                 f"({', '.join(partitions.SCENES)})")
     os.makedirs(args.out, exist_ok=True)
     from matplotlib.figure import Figure
     fig = Figure(figsize=(4.2 * len(args.stems), 3.6))
