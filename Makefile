@@ -252,8 +252,8 @@ mkpath_run = $(BIN)/mkpath $(MKPATH_FLAGS) $(1).partition $(1).cell $(1).poly $(
 	$(BIN)/pvscheck --sc $*.sc --path $*.path $*.cell $*.poly -o $@
 
 ## MODEL.1.patch: radiosity patches, one solution per circuit (radiosity)
-%.1.patch: %.poly %.sc %.circuit | $(STAMP)
-	$(call dist,radiosity) --jobs $(JOBS) $(RADIOSITY_FLAGS) $*.poly $*.sc $*.circuit -o $@
+%.1.patch: %.poly %.sc %.circuit %.cell | $(STAMP)
+	$(call dist,radiosity) --jobs $(JOBS) --pvs $*.cell $(RADIOSITY_FLAGS) $*.poly $*.sc $*.circuit -o $@
 
 ## MODEL.0.patch: the polygons coloured by their patches (coarsen)
 %.0.patch: %.1.patch %.poly | $(STAMP)

@@ -2,7 +2,7 @@
     radiosity - light a model by progressive shooting, one solution per light circuit
 
 SYNOPSIS
-    radiosity MODEL.poly MODEL.sc MODEL.circuit [options] > MODEL.1.patch
+    radiosity MODEL.poly MODEL.sc MODEL.circuit [--pvs MODEL.cell] [options] > MODEL.1.patch
     radiosity --merge A.1.patch B.1.patch ... > MODEL.1.patch
 
 DESCRIPTION
@@ -55,6 +55,17 @@ DESCRIPTION
     make more patches than the preset allows (20,000 and 40,000), the
     patch size grows until it does not and stderr says so; the error
     estimate says what that costs.
+
+    Visibility. --pvs MODEL.cell (the Makefile passes it) gives the cells
+    and conservative PVSs of `cells`: the direct light at a point weighs
+    only the emitters whose polygons its cell can see (the PVS lists every
+    polygon seen from anywhere in the cell, so the others cannot light it
+    directly), which turns the gathering's and the refinement's cost from
+    points x emitters into points x the emitters each room sees
+    (walklib/lighting/reach.py). A point in no cell keeps every emitter. A
+    sampled or hybrid .cell may miss an emitter: it is warned of and not
+    used. The result is the same light within the noise of the shadow
+    rays, not the same bytes as without --pvs.
 
     Error estimate. By default (--estimate on) the model is solved twice,
     with independent samples and half the rays each, and the file holds the
@@ -137,10 +148,10 @@ OPTIONS
 FILES
     MODEL.1.patch is JSON Lines, format walkthrough.patch, level 1
     (schemas/patch.md). Inputs: schemas/poly.md, schemas/sc.md,
-    schemas/circuit.md.
+    schemas/circuit.md, schemas/cell.md.
 
 EXAMPLES
-    radiosity --jobs 2 hall.poly hall.sc hall.circuit > hall.1.patch
+    radiosity --jobs 2 --pvs hall.cell hall.poly hall.sc hall.circuit > hall.1.patch
     radiosity --accuracy fine wardroom.poly wardroom.sc wardroom.circuit -o wardroom.1.patch
     radiosity office.poly office.sc office.circuit --patch-size 0.5m --residual 0.02 > office.1.patch
     radiosity m.poly m.sc m.circuit --circuits C01,C02 -o a.1.patch
@@ -155,8 +166,9 @@ from __future__ import annotations
 import resource
 import time
 
-from formats import circuit, jsonl, patch, poly, sc
+from formats import cell, circuit, jsonl, patch, poly, sc
 from walklib import cli
+from walklib.lighting import reach
 from walklib.lighting.accuracy import PRESETS, capped_size
 from walklib.lighting.patches import (check_memory, graded_area, light_warnings, merge,
                                       parse_length, polygon_measures, radiosity,
@@ -218,6 +230,9 @@ OPTIONS = [
             help="Solve only circuits with ids A <= id < B (a shard)."),
     cli.Opt("--merge", action="store_true",
             help="Join shard .1.patch files of one model into one."),
+    cli.Opt("--pvs", metavar="MODEL.cell",
+            help="The model's conservative cells (cells): each point's direct light "
+                 "weighs only the emitters its cell can see."),
     cli.Opt("--seed", type=int, default=1, help="Seed of the ray sampling."),
     cli.Opt("--engine", default="embree", choices=("embree", "reference"),
             help="Ray casting: Embree, or the plain numpy reference (small scenes)."),
@@ -244,6 +259,22 @@ def _work(args, msgs) -> None:
     if args.jobs < 1:
         raise cli.StageError(f"--jobs {args.jobs}: must be at least 1", cli.EXIT_USAGE)
     pf, scf, cf = (cli.read_format(m, i) for m, i in zip((poly, sc, circuit), inputs))
+    reach_of = None
+    if args.pvs:
+        cell_input = cli.read_input(args.pvs)
+        inputs.append(cell_input)
+        cells = cli.read_format(cell, cell_input)
+        cli.let_go(cell_input)
+        try:
+            reach_of = reach.Reach(cells, pf)
+        except reach.ReachError as exc:
+            raise cli.StageError(f"--pvs {args.pvs}: {exc}", cli.EXIT_USAGE) from None
+        del cells
+        if reach_of.method != "conservative":
+            msgs.warn(f"--pvs {args.pvs}: its PVS is {reach_of.method}, which can miss an "
+                      "emitter; every emitter is weighed at every point (cells without "
+                      "--method makes the conservative one)")
+            reach_of = None
     chosen = select_circuits(cf, args.circuits, args.circuit_range)
     preset = PRESETS[args.accuracy]
     size_text = args.patch_size or preset.patch_size
@@ -290,7 +321,8 @@ def _work(args, msgs) -> None:
                            engine=args.engine, provenance=provenance, msgs=msgs,
                            jobs=args.jobs, gather_rays=gather_rays,
                            gather_direct=gather_direct, grade=grade, halves=halves,
-                           refine_depth=refine_depth, refine_tol=refine_tol)
+                           refine_depth=refine_depth, refine_tol=refine_tol,
+                           reach=reach_of)
     seconds = time.perf_counter() - started
     msgs.info(f"{len(pf.polygons)} polygons, {pfile.counts['patches']} patches, "
               f"{len(chosen)} circuits; {sol.shots} shots, {sol.rays} rays in "

@@ -110,3 +110,27 @@ def test_triangles_of_many_polygons_are_each_polygons_own_triangulation():
         want_owner.extend([pid] * len(idx))
     np.testing.assert_array_equal(tris, np.array(want).reshape(-1, 3, 3))
     np.testing.assert_array_equal(owner, want_owner)
+
+
+def test_many_rays_cast_on_threads_give_the_same_answers():
+    """A batch past one CHUNK is cast on several threads: the same bytes as on one."""
+    from walklib.geom import rays
+    rng = np.random.default_rng(4)
+    tris = rng.random((300, 3, 3)) * 10.0
+    scene = RayScene(tris, np.arange(300))
+    n = 3 * rays.CHUNK + 17
+    o = rng.random((n, 3)) * 10.0
+    d = rng.normal(size=(n, 3))
+    before = rays.threads()
+    try:
+        rays.set_threads(1)
+        one = scene.closest(o, d), scene.occluded(o, d, 2.0)
+        rays.set_threads(3)
+        many = scene.closest(o, d), scene.occluded(o, d, 2.0)
+    finally:
+        rays.set_threads(before)
+    assert (one[0][0] >= 0).any() and one[1].any() and not one[1].all()
+    for a, b in ((one[0][0], many[0][0]), (one[0][1], many[0][1]), (one[1], many[1])):
+        assert a.tobytes() == b.tobytes()
+    with pytest.raises(ValueError):
+        rays.set_threads(0)

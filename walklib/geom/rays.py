@@ -9,9 +9,18 @@ in the local frame.
 
 Polygons are triangulated (fan for convex, earcut for concave) and every
 triangle remembers the polygon it came from, so a hit reports a polygon id.
+
+Large batches are cast on every core the process may use (`threads`; the
+WALK_THREADS environment variable or set_threads sets it): the rays are cut
+into runs of CHUNK at fixed places, each run is one Embree query on a thread
+of its own, and the answers are joined in the rays' order. Each ray's answer
+does not depend on which thread cast it, so the result is the same bytes
+for any number of threads.
 """
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,6 +29,50 @@ from formats.area import newell_normal
 from walklib.geom.triangulate import triangulate
 
 T_INF = 1e30
+CHUNK = 1 << 16       # rays a thread casts at a time
+
+
+def _default_threads() -> int:
+    env = os.environ.get("WALK_THREADS", "")
+    if env.strip().isdigit() and int(env) > 0:
+        return int(env)
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+_THREADS = {"n": _default_threads(), "pool": None}
+
+
+def threads() -> int:
+    """Threads a large batch of rays is cast on."""
+    return _THREADS["n"]
+
+
+def set_threads(n: int) -> None:
+    """Cast large batches on n threads (1: in the calling thread alone)."""
+    if n < 1:
+        raise ValueError("threads must be at least 1")
+    if n != _THREADS["n"] and _THREADS["pool"] is not None:
+        _THREADS["pool"].shutdown(wait=True)
+        _THREADS["pool"] = None
+    _THREADS["n"] = int(n)
+
+
+def _pool() -> ThreadPoolExecutor:
+    if _THREADS["pool"] is None:
+        _THREADS["pool"] = ThreadPoolExecutor(_THREADS["n"], thread_name_prefix="rays")
+    return _THREADS["pool"]
+
+
+def _chunked(n: int, query):
+    """query(a, b) over [0, n) in runs of CHUNK, on the pool's threads where it pays;
+    the answers in order."""
+    if _THREADS["n"] <= 1 or n <= CHUNK:
+        return [query(0, n)]
+    bounds = [(a, min(n, a + CHUNK)) for a in range(0, n, CHUNK)]
+    return list(_pool().map(lambda ab: query(*ab), bounds))
 
 
 @dataclass
@@ -154,12 +207,21 @@ class RayScene:
         n = len(origins)
         if self._empty or n == 0:
             return np.full(n, -1, dtype=np.int64), np.full(n, np.inf)
-        o, d = self._local(origins, directions)
-        res = self._scene.run(o, d, output=1)
-        prim = res["primID"]
-        t = res["tfar"].astype(np.float64)
-        t[prim < 0] = np.inf
-        return self._owner_or_miss[prim], t
+        origins = np.asarray(origins)
+        directions = np.asarray(directions)
+
+        def query(a, b):
+            o, d = self._local(origins[a:b], directions[a:b])
+            res = self._scene.run(o, d, output=1)
+            prim = res["primID"]
+            t = res["tfar"].astype(np.float64)
+            t[prim < 0] = np.inf
+            return self._owner_or_miss[prim], t
+
+        parts = _chunked(n, query)
+        if len(parts) == 1:
+            return parts[0]
+        return (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]))
 
     def occluded(self, origins: np.ndarray, directions: np.ndarray,
                  t_max: np.ndarray | float) -> np.ndarray:
@@ -167,11 +229,16 @@ class RayScene:
         n = len(origins)
         if self._empty or n == 0:
             return np.zeros(n, dtype=bool)
-        o, d = self._local(origins, directions)
-        dists = np.ascontiguousarray(np.broadcast_to(np.asarray(t_max, dtype=np.float32),
-                                                     (n,)).copy())
-        res = self._scene.run(o, d, dists=dists, query="OCCLUDED")
-        return np.asarray(res) >= 0
+        origins = np.asarray(origins)
+        directions = np.asarray(directions)
+        t_all = np.broadcast_to(np.asarray(t_max, dtype=np.float32), (n,))
+
+        def query(a, b):
+            o, d = self._local(origins[a:b], directions[a:b])
+            dists = np.ascontiguousarray(t_all[a:b].copy())
+            return np.asarray(self._scene.run(o, d, dists=dists, query="OCCLUDED")) >= 0
+
+        return np.concatenate(_chunked(n, query))
 
 
 def intersect_reference(triangles: np.ndarray, owner: np.ndarray, origins: np.ndarray,

@@ -64,7 +64,7 @@ def estimate(diced, patches: shoot.Patches, emission: np.ndarray, lights: list,
              values: np.ndarray, ambient: np.ndarray | None, noise: list[np.ndarray],
              colours: list[np.ndarray], *, rays: int, direct: int, seed: int,
              engine: str = "embree", parent: np.ndarray | None = None,
-             area: np.ndarray | None = None) -> dict:
+             area: np.ndarray | None = None, reach=None, owner=None) -> dict:
     """The error estimate of a solution written as the mean of two halves.
 
     values  : (2, n, k, 3) the written patch values (lm/m^2)
@@ -76,6 +76,7 @@ def estimate(diced, patches: shoot.Patches, emission: np.ndarray, lights: list,
     parent, area : where the mesh was refined (walklib/lighting/refine.py), the
         shot patch each of diced's patches came from and its area (None: diced's
         patches are the shot patches)
+    reach, owner : the cells' visibility for the direct light (gather.gather's)
     Returns lists per circuit ("rms", "p95", "noise", "interpolation",
     "residual": RMS of each part) and over all circuits ("all_rms", "all_p95").
     """
@@ -91,7 +92,7 @@ def estimate(diced, patches: shoot.Patches, emission: np.ndarray, lights: list,
     if rays > 0:
         interp2 = _interpolation(diced, patches, emission, lights, values, shown, noise2,
                                  rays=rays, direct=direct, seed=seed, engine=engine,
-                                 parent=parent)
+                                 parent=parent, reach=reach, owner=owner)
     resid2 = np.zeros_like(noise2)
     if ambient is not None:
         resid2 = (RESIDUAL_SHARE * shoot.luminance(ambient[:, parent])) ** 2
@@ -126,7 +127,7 @@ def estimate(diced, patches: shoot.Patches, emission: np.ndarray, lights: list,
 
 
 def _interpolation(diced, patches, emission, lights, values, shown, noise2, *, rays, direct,
-                   seed, engine, parent) -> np.ndarray:
+                   seed, engine, parent, reach=None, owner=None) -> np.ndarray:
     """(2, n, k) the squared interpolation error at each of diced's patches' centres,
     noise taken out (parent: the shot patch each came from)."""
     n, k = len(parent), values.shape[2]
@@ -150,7 +151,7 @@ def _interpolation(diced, patches, emission, lights, values, shown, noise2, *, r
     rng = np.random.default_rng([seed, 0xCE47])
     irradiance = gather.gather(patches, emission[:, :, mine], reflected, centre, normal,
                                rays=max(1, rays // 4), direct=max(1, direct // 4), rng=rng,
-                               engine=engine)
+                               engine=engine, reach=reach, owner=owner)
     here = patches.rho[side, patch][:, None, :] * irradiance + exitance[side, patch][:, mine]
     d2 = (shoot.luminance(here) - shown[side, leaf][:, mine]) ** 2
     # The centre's gather has four times the variance of a vertex's; the mean of

@@ -43,6 +43,7 @@ import numpy as np
 
 from walklib.geom.polygon import tangent_frames
 from walklib.lighting import shoot
+from walklib.lighting.reach import everything
 
 BATCH_RAYS = 1 << 20
 NUDGE = 1e-3          # a vertex moves this fraction of its patches' size into its polygon
@@ -112,12 +113,16 @@ def gather_points(diced, patches: shoot.Patches, lit: np.ndarray,
 
 def gather(patches: shoot.Patches, emission: np.ndarray, reflected: np.ndarray,
            position: np.ndarray, normal: np.ndarray, *, rays: int, direct: int,
-           rng: np.random.Generator, engine: str = "embree") -> np.ndarray:
+           rng: np.random.Generator, engine: str = "embree", reach=None,
+           owner=None) -> np.ndarray:
     """(g, k, 3) irradiance at the gather points, direct plus indirect.
 
     emission  : (2, n, k, 3) lm emitted by each side (area emitters)
     reflected : (2, n, k, 3) lm/m^2, each side's radiosity less its own emission
     rays, direct : rays a point for the indirect and the direct light
+    reach, owner : the cells' visibility (walklib/lighting/reach.py) and each
+        patch's polygon index: the direct light weighs only the emitters a
+        point's cell can see
     """
     n, k = emission.shape[1], emission.shape[2]
     caster = shoot.Caster(patches, engine)
@@ -130,7 +135,7 @@ def gather(patches: shoot.Patches, emission: np.ndarray, reflected: np.ndarray,
     tangent, bitangent = tangent_frames(normal)
     m = max(1, int(np.sqrt(rays)))
     rays = m * m
-    emitters = _emitters(patches, emission)
+    emitters = _emitters(patches, emission, reach, owner)
     per = max(1, BATCH_RAYS // max(rays, direct, 1))
     for a in range(0, g, per):
         b = min(g, a + per)
@@ -157,10 +162,13 @@ def gather(patches: shoot.Patches, emission: np.ndarray, reflected: np.ndarray,
     return out
 
 
-def _emitters(patches: shoot.Patches, emission: np.ndarray):
+def _emitters(patches: shoot.Patches, emission: np.ndarray, reach=None, owner=None):
     """The emitting patch sides as next-event estimation samples them, or None.
 
-    Returns a dict: patch (e,) int, corners (e, 4, 3), split (e,),
+    reach, owner : a reach.Reach and the polygon index of each patch, to weigh
+    at each point only the sides its cell can see (None: all of them).
+    Returns a dict: patch (e,) int, polygon (e,) int (with reach), reach,
+    corners (e, 4, 3), split (e,),
     normal (e, 3) of the emitting side, exitance (e, k, 3) lm/m^2,
     importance (e,) each side's luminous exitance over its circuit's flux.
     """
@@ -177,7 +185,9 @@ def _emitters(patches: shoot.Patches, emission: np.ndarray):
     a1 = np.linalg.norm(np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]), axis=1)
     a2 = np.linalg.norm(np.cross(c[:, 2] - c[:, 0], c[:, 3] - c[:, 0]), axis=1)
     sign = np.where(rows >= n, -1.0, 1.0)[:, None]
-    return {"patch": p, "corners": np.ascontiguousarray(c),
+    return {"patch": p, "reach": reach,
+            "polygon": None if reach is None else np.asarray(owner, np.int64)[p],
+            "corners": np.ascontiguousarray(c),
             "split": a1 / np.maximum(a1 + a2, 1e-300),
             "normal": np.ascontiguousarray(sign * patches.normal[p]),
             "exitance": flat[rows] / patches.area[p][:, None, None],
@@ -217,8 +227,13 @@ def _direct_once(caster: shoot.Caster, em: dict, origin: np.ndarray, normal: np.
     blocked and some not) from `count` shadow rays a point."""
     g = len(origin)
     u = rng.random((g, count, 3))
+    reach = em.get("reach")
+    if reach is None:
+        group, ptr, idx = everything(g, len(em["patch"]))
+    else:
+        group, ptr, idx = reach.candidates(em["polygon"], origin)
     which, target, weight = _nee_kernel(origin, normal, em["corners"], em["split"],
-                                        em["normal"], em["importance"], u)
+                                        em["normal"], em["importance"], u, group, ptr, idx)
     d = target - origin[:, None]
     dist = np.linalg.norm(d, axis=2)
     dirs = (d / np.maximum(dist, 1e-300)[..., None]).reshape(-1, 3)
@@ -273,42 +288,47 @@ def _form_factor(x, n, quad):
 
 
 @numba.njit(cache=True, parallel=True)
-def _nee_kernel(origin, normal, corners, split, e_normal, importance, u):
+def _nee_kernel(origin, normal, corners, split, e_normal, importance, u, group, ptr, idx):
     """Per point and sample: the emitting side drawn (-1: none), the point on it and
     the weight F / p of the sample (F the side's form factor, p its probability),
-    shared among the samples of its side that lie above the point's horizon."""
+    shared among the samples of its side that lie above the point's horizon.
+    Point i weighs only the sides idx[ptr[group[i]]:ptr[group[i] + 1]] (ascending;
+    walklib/lighting/reach.py), those its cell can see."""
     g, count = u.shape[0], u.shape[1]
-    e = len(importance)
     which = np.full((g, count), -1, dtype=np.int64)
     target = np.zeros((g, count, 3))
     weight = np.zeros((g, count))
     for i in numba.prange(g):
+        first = ptr[group[i]]
+        e = ptr[group[i] + 1] - first
         f = np.zeros(e)
         w = np.zeros(e)
-        for j in range(e):
+        for q in range(e):
+            j = idx[first + q]
             # The side must face the point
             d0 = origin[i] - corners[j, 0]
             if e_normal[j, 0] * d0[0] + e_normal[j, 1] * d0[1] + e_normal[j, 2] * d0[2] <= 0:
                 continue
-            f[j] = _form_factor(origin[i], normal[i], corners[j])
-            w[j] = importance[j] * f[j]
+            f[q] = _form_factor(origin[i], normal[i], corners[j])
+            w[q] = importance[j] * f[q]
         total = w.sum()
         if total <= 0:
             continue
         cdf = np.cumsum(w) / total
         # Systematic sampling: one draw per stratum of the cumulative importance
         js = np.empty(count, dtype=np.int64)
-        j = 0
+        q = 0
         for s in range(count):
             x = (s + u[i, s, 0]) / count
-            while j < e - 1 and (cdf[j] < x or w[j] <= 0):
-                j += 1
-            js[s] = j
+            while q < e - 1 and (cdf[q] < x or w[q] <= 0):
+                q += 1
+            js[s] = q
         s = 0
         while s < count:
-            j = js[s]
+            q = js[s]
+            j = idx[first + q]
             run = s
-            while run < count and js[run] == j:
+            while run < count and js[run] == q:
                 run += 1
             # The run's points on side j, jittered on a grid (a quad is two
             # triangles by area, as the shooter places its rays' origins)
@@ -335,7 +355,7 @@ def _nee_kernel(origin, normal, corners, split, e_normal, importance, u):
                     above += 1
             for t in range(run - s):
                 if which[i, s + t] == j:
-                    weight[i, s + t] = f[j] / (w[j] / total) * (run - s) / above
+                    weight[i, s + t] = f[q] / (w[q] / total) * (run - s) / above
             s = run
     return which, target, weight
 
@@ -379,7 +399,7 @@ def _add_hits(hit, dirs, normal, table, rays, out):
 def gather_colours(colours: list[np.ndarray], diced, patches: shoot.Patches,
                    emission: np.ndarray, lights: list, values: np.ndarray, *, rays: int,
                    direct: int, seed: int, engine: str = "embree",
-                   parent: np.ndarray | None = None) -> dict:
+                   parent: np.ndarray | None = None, reach=None, owner=None) -> dict:
     """Replace the averaged vertex colours by gathered ones where they can be gathered.
 
     colours : per polygon (v, 2, k, 3), the averaged colours (changed in place)
@@ -387,6 +407,7 @@ def gather_colours(colours: list[np.ndarray], diced, patches: shoot.Patches,
     lights  : the point-like and daylight emitters; their circuits keep the
         averaged colours
     parent  : where the mesh was refined, the shot patch of each of diced's patches
+    reach, owner : as gather's
     Returns counts: points gathered and rays cast.
     """
     k = emission.shape[2]
@@ -401,7 +422,7 @@ def gather_colours(colours: list[np.ndarray], diced, patches: shoot.Patches,
     rng = np.random.default_rng([seed, 0x6A7E])
     reflected = np.maximum(values[:, :, mine] - exitance[:, :, mine], 0.0)
     irradiance = gather(patches, emission[:, :, mine], reflected, position, normal, rays=rays,
-                        direct=direct, rng=rng, engine=engine)
+                        direct=direct, rng=rng, engine=engine, reach=reach, owner=owner)
     # The polygon's own exitance, averaged as before (uniform over an emitter)
     starts = np.concatenate([[0], np.cumsum([len(d.patches) for d in diced])]).astype(np.int64)
     first = starts[polygon] if parent is None else parent[starts[polygon]]

@@ -337,7 +337,7 @@ def radiosity(pf: poly.PolyFile, scf: sc.ScFile, cf: circuit.CircuitFile, *,
               engine: str = "embree", provenance: list | None = None, msgs=None,
               jobs: int = 1, gather_rays: int = 0, gather_direct: int = 64,
               grade: float = 0.0, halves: bool = False, refine_depth: int = 0,
-              refine_tol: float = 0.02):
+              refine_tol: float = 0.02, reach=None):
     """Dice, shoot and package the solution: (patch.PatchFile, shoot.Solution).
 
     gather_rays > 0 gathers the last bounce at the vertices (walklib/lighting/gather.py)
@@ -350,7 +350,9 @@ def radiosity(pf: poly.PolyFile, scf: sc.ScFile, cf: circuit.CircuitFile, *,
     the header's solver.error and sol.stats["error"]. refine_depth > 0 (with
     gathering) splits the patches where the interpolated light misses the light
     gathered at their centres by more than refine_tol, up to that many times
-    (walklib/lighting/refine.py).
+    (walklib/lighting/refine.py). reach (walklib/lighting/reach.py: the
+    cells' conservative PVSs) has each point's direct light weigh only the
+    emitters its cell can see.
     """
     msgs = msgs or cli.Messages("radiosity", quiet=True)
     chosen = list(cf.circuits) if chosen is None else chosen
@@ -365,7 +367,7 @@ def radiosity(pf: poly.PolyFile, scf: sc.ScFile, cf: circuit.CircuitFile, *,
                                cli.Messages("radiosity", quiet=True), area_only=True)
         mesh = refine.refine(diced, patches, every, direct=gather_direct, tol=refine_tol,
                              depth=refine_depth, budget=max(4000, len(patches) // 10),
-                             engine=engine)
+                             engine=engine, reach=reach, owner=owner)
         del every
     else:
         mesh = refine.identity(diced, patches)
@@ -402,7 +404,7 @@ def radiosity(pf: poly.PolyFile, scf: sc.ScFile, cf: circuit.CircuitFile, *,
             sol.stats["gather"] = gather.gather_colours(
                 colours, shown, patches, emission, lights, values,
                 rays=max(1, gather_rays // parts), direct=max(1, gather_direct // parts),
-                seed=seed_h, engine=engine, parent=mesh.parent)
+                seed=seed_h, engine=engine, parent=mesh.parent, reach=reach, owner=owner)
         gather_s += time.perf_counter() - tg
         solved.append((sol, values, amb, colours))
     bar.close()
@@ -416,7 +418,7 @@ def radiosity(pf: poly.PolyFile, scf: sc.ScFile, cf: circuit.CircuitFile, *,
         sol.stats["error"] = estimate.estimate(
             shown, patches, emission, lights, values, amb, noise, colours,
             rays=gather_rays, direct=gather_direct, seed=seed, engine=engine,
-            parent=mesh.parent, area=mesh.area)
+            parent=mesh.parent, area=mesh.area, reach=reach, owner=owner)
         del noise
     if mesh.stats["tested"]:
         sol.stats["refine"] = mesh.stats

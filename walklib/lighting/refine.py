@@ -108,14 +108,17 @@ def identity(diced, patches: shoot.Patches) -> Refined:
 
 
 def refine(diced, patches: shoot.Patches, emission: np.ndarray, *, direct: int,
-           tol: float, depth: int, budget: int, engine: str = "embree") -> Refined:
+           tol: float, depth: int, budget: int, engine: str = "embree", reach=None,
+           owner=None) -> Refined:
     """Refine the mesh where interpolation misses the direct light (module docstring).
 
     emission : (2, n, K, 3) lm, the area emission of every circuit (walklib/lighting/
                patches.py's emission_of with area_only)
     direct   : shadow rays a point
+    reach, owner : the cells' visibility (walklib/lighting/reach.py) and each
+               patch's polygon index: a point weighs the emitters its cell sees
     """
-    em = gather._emitters(patches, emission) if emission.shape[2] else None
+    em = gather._emitters(patches, emission, reach, owner) if emission.shape[2] else None
     if depth <= 0 or em is None or direct <= 0:
         return identity(diced, patches)
     starts = np.concatenate([[0], np.cumsum([len(d.patches) for d in diced])]).astype(np.int64)

@@ -116,7 +116,7 @@ class Chain:
         self.stage("partition", [src("poly"), "--sc", src("sc"),
                                  *shlex.split(self.partition_flags)], "partition")
         self.stage("cells", [dst("partition"), src("poly"), "--sc", src("sc")], "cell")
-        self.stage("radiosity", [src("poly"), src("sc"), src("circuit"),
+        self.stage("radiosity", [src("poly"), src("sc"), src("circuit"), "--pvs", dst("cell"),
                                  "--rays", b.chain_rays, "--residual", b.chain_residual,
                                  "--patch-size", b.chain_patch], "1.patch")
         self.stage("coarsen", ["--poly", src("poly"), dst("1.patch")], "0.patch")
