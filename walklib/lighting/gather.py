@@ -234,13 +234,16 @@ def _direct_once(caster: shoot.Caster, em: dict, origin: np.ndarray, normal: np.
         group, ptr, idx = reach.candidates(em["polygon"], origin)
     which, target, weight = _nee_kernel(origin, normal, em["corners"], em["split"],
                                         em["normal"], em["importance"], u, group, ptr, idx)
-    d = target - origin[:, None]
-    dist = np.linalg.norm(d, axis=2)
-    dirs = (d / np.maximum(dist, 1e-300)[..., None]).reshape(-1, 3)
-    hit, t = caster.cast(np.repeat(origin, count, axis=0), dirs)
-    own = em["patch"][np.maximum(which.ravel(), 0)]
-    seen = (which.ravel() >= 0) & ((hit == own) | (t >= dist.ravel() * (1 - 1e-6) - 4 * eps))
+    # Shadow rays for the samples that found a side above the horizon only
     valid = which >= 0
+    rows = np.flatnonzero(valid.ravel())
+    at = origin[rows // count]
+    d = target.reshape(-1, 3)[rows] - at
+    dist = np.linalg.norm(d, axis=1)
+    hit, t = caster.cast(at, d / np.maximum(dist, 1e-300)[:, None])
+    own = em["patch"][which.ravel()[rows]]
+    seen = np.zeros(g * count, dtype=bool)
+    seen[rows] = (hit == own) | (t >= dist * (1 - 1e-6) - 4 * eps)
     seen = seen.reshape(g, count)
     mixed = (seen & valid).any(axis=1) & (~seen & valid).any(axis=1)
     weight = np.where(seen, weight, 0.0) / count
