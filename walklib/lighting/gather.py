@@ -142,20 +142,9 @@ def gather(patches: shoot.Patches, emission: np.ndarray, reflected: np.ndarray,
         origin = position[a:b] + eps * normal[a:b]
         # The indirect light: jittered cosine-weighted rays on an m x m grid
         u = rng.random((b - a, rays, 2))
-        cell = np.arange(rays)
-        u0 = (cell % m + u[..., 0]) / m
-        u1 = (cell // m + u[..., 1]) / m
+        starts, dirs = _cosine_rays(origin, tangent[a:b], bitangent[a:b], normal[a:b], u, m)
         del u
-        r = np.sqrt(u0)[..., None]
-        phi = 2.0 * np.pi * u1[..., None]
-        # r cos(phi) t + r sin(phi) b + sqrt(1 - u0) n, summed in that order in one
-        # array (the batch's temporaries are what bounds the gather's memory)
-        dirs = r * np.cos(phi) * tangent[a:b, None]
-        dirs += r * np.sin(phi) * bitangent[a:b, None]
-        dirs += np.sqrt(1.0 - u0)[..., None] * normal[a:b, None]
-        del r, phi, u0, u1
-        dirs = dirs.reshape(-1, 3)
-        hit, _ = caster.cast(np.repeat(origin, rays, axis=0), dirs)
+        hit, _ = caster.cast(starts, dirs)
         _add_hits(hit, dirs, patches.normal, table, rays, out[a:b])
         if emitters is not None and direct > 0:
             out[a:b] += _direct(caster, emitters, origin, normal[a:b], direct, rng, eps)
@@ -236,11 +225,8 @@ def _direct_once(caster: shoot.Caster, em: dict, origin: np.ndarray, normal: np.
                                         em["normal"], em["importance"], u, group, ptr, idx)
     # Shadow rays for the samples that found a side above the horizon only
     valid = which >= 0
-    rows = np.flatnonzero(valid.ravel())
-    at = origin[rows // count]
-    d = target.reshape(-1, 3)[rows] - at
-    dist = np.linalg.norm(d, axis=1)
-    hit, t = caster.cast(at, d / np.maximum(dist, 1e-300)[:, None])
+    rows, at, dirs, dist = _shadow_rays(origin, which, target)
+    hit, t = caster.cast(at, dirs)
     own = em["patch"][which.ravel()[rows]]
     seen = np.zeros(g * count, dtype=bool)
     seen[rows] = (hit == own) | (t >= dist * (1 - 1e-6) - 4 * eps)
@@ -250,6 +236,38 @@ def _direct_once(caster: shoot.Caster, em: dict, origin: np.ndarray, normal: np.
     out = np.zeros((g,) + em["exitance"].shape[1:])
     _add_direct(which, weight, em["exitance"], out)
     return out, mixed
+
+
+@numba.njit(cache=True)
+def _shadow_rays(origin, which, target):
+    """The shadow rays of the samples with a side (which >= 0), in order: their
+    flat sample index (r,), origin (r, 3), unit direction (r, 3) and distance (r,)."""
+    g, count = which.shape
+    r = 0
+    for i in range(g):
+        for s in range(count):
+            if which[i, s] >= 0:
+                r += 1
+    rows = np.empty(r, np.int64)
+    at = np.empty((r, 3))
+    dirs = np.empty((r, 3))
+    dist = np.empty(r)
+    q = 0
+    for i in range(g):
+        for s in range(count):
+            if which[i, s] < 0:
+                continue
+            d0 = target[i, s, 0] - origin[i, 0]
+            d1 = target[i, s, 1] - origin[i, 1]
+            d2 = target[i, s, 2] - origin[i, 2]
+            length = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            inv = 1.0 / max(length, 1e-300)
+            rows[q] = i * count + s
+            at[q, 0], at[q, 1], at[q, 2] = origin[i, 0], origin[i, 1], origin[i, 2]
+            dirs[q, 0], dirs[q, 1], dirs[q, 2] = d0 * inv, d1 * inv, d2 * inv
+            dist[q] = length
+            q += 1
+    return rows, at, dirs, dist
 
 
 @numba.njit(cache=True)
@@ -361,6 +379,30 @@ def _nee_kernel(origin, normal, corners, split, e_normal, importance, u, group, 
                     weight[i, s + t] = f[q] / (w[q] / total) * (run - s) / above
             s = run
     return which, target, weight
+
+
+@numba.njit(cache=True, parallel=True)
+def _cosine_rays(origin, tangent, bitangent, normal, u, m):
+    """Each point's rays: its origin (g * rays, 3) and jittered cosine-weighted
+    directions on an m x m grid of the unit square (u: (g, rays, 2) jitter),
+    r cos(phi) t + r sin(phi) b + sqrt(1 - u0) n, r = sqrt(u0), phi = 2 pi u1."""
+    g, rays = u.shape[0], u.shape[1]
+    starts = np.empty((g * rays, 3))
+    dirs = np.empty((g * rays, 3))
+    for i in numba.prange(g):
+        for c in range(rays):
+            u0 = (c % m + u[i, c, 0]) / m
+            u1 = (c // m + u[i, c, 1]) / m
+            r = np.sqrt(u0)
+            phi = 2.0 * np.pi * u1
+            x = r * np.cos(phi)
+            y = r * np.sin(phi)
+            z = np.sqrt(1.0 - u0)
+            row = i * rays + c
+            for k in range(3):
+                starts[row, k] = origin[i, k]
+                dirs[row, k] = x * tangent[i, k] + y * bitangent[i, k] + z * normal[i, k]
+    return starts, dirs
 
 
 @numba.njit(cache=True, parallel=True)
