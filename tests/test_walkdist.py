@@ -59,6 +59,11 @@ def test_radiosity_shards_merge_as_one_process_merges_them(sample_chain, tmp_pat
     # each circuit lit its own room: its light is nonzero somewhere
     for k in range(3):
         assert max(p.radiosity["front"][:, k].max() for p in merged.polygons) > 0
+    # the merged header says what one run's says: rounds summed, the settings kept
+    shards = [patch.read(str(ref / f"shard-{i:04d}.1.patch")) for i in range(3)]
+    assert set(merged.solver) == set(shards[0].solver)
+    assert merged.solver["rounds"] == sum(f.solver["rounds"] for f in shards)
+    assert merged.solver["refine"] == shards[0].solver["refine"]
 
 
 def test_a_worker_killed_mid_shard_is_retried_and_nothing_half_written_merged(sample_chain,

@@ -594,8 +594,10 @@ def merge(files: list[patch.PatchFile], names: list[str],
               "seed": (first.solver or {}).get("seed", 0),
               "residual": [residual[i] for i in order],
               "rays": sum((f.solver or {}).get("rays", 0) for f in files)}
+    if all("rounds" in (f.solver or {}) for f in files):
+        solver["rounds"] = sum(f.solver["rounds"] for f in files)
     # The settings every shard shares, and the error estimates joined per circuit
-    for key in ("ambient", "gather_rays", "gather_direct", "grade"):
+    for key in ("ambient", "gather_rays", "gather_direct", "grade", "refine", "refine_tol"):
         if all(key in (f.solver or {}) for f in files):
             solver[key] = first.solver[key]
     if all("error" in (f.solver or {}) for f in files):
