@@ -19,11 +19,13 @@ DESCRIPTION
     with a doorway scores its wall area less the doorway), balance how evenly
     the plane divides the cell's polygons, and split how few of them it cuts.
     schemas/partition.md defines the three metrics exactly. The best plane
-    splits the cell when its priority exceeds --threshold; ties go to the
-    lower axis (x, y, z), then to the lower offset. A cell is not split
-    further when no plane exceeds the threshold, at --max-depth, when it holds
-    at most --max-polygons polygons, or when every plane would leave a part
-    thinner than --min-cell-size.
+    splits the cell when its priority exceeds --threshold; of planes that
+    tie (the mirror-image jambs of a window) the one holding the polygon
+    that comes first in the .poly wins, then the lower axis (x, y, z) and
+    offset, so that a turn of the model cannot change which. A cell is not
+    split further when no plane exceeds the threshold, at --max-depth, when
+    it holds at most --max-polygons polygons, or when every plane would
+    leave a part thinner than --min-cell-size.
 
     Without --sc every polygon is opaque; with it, polygons whose surface is
     not opaque (glass) count for balance and split but never occlude.
@@ -74,13 +76,11 @@ DESCRIPTION
 
     The frame names the model's axes after the nearest of x, y, z. A turn
     of more than 45 degrees about z (45.1, 73) is therefore cut as the model
-    turned by the nearest quarter turn, and its cells are those of that
-    model, not always the unturned model's: where two planes tie (the
-    mirror-image jambs of a window) the lower offset wins, and a quarter
-    turn flips which one that is (the office turned 73 degrees: 3 of its
-    875 cells differ from the unturned office's, none from the office
-    turned 90). A model tilted about x or y (a drawing whose z is not up,
-    by less than 45 degrees) gets a tilted frame, its own up as its z: it
+    turned by the nearest quarter turn; since ties go by polygon, not by
+    axis or offset, its cells are the unturned model's (the office turned
+    73, 120, 200 or 271.5 degrees: none of its 875 cells differs). A
+    model tilted about x or y (a drawing whose z is not up, by less than
+    45 degrees) gets a tilted frame, its own up as its z: it
     is cut in its own axes (the office tilted 20 degrees about x: the
     unturned office's cells and potentially visible sets), mkpath stands
     the eye above its own floors and writes the frame's z as each key's up,

@@ -284,7 +284,10 @@ def test_pruned_choice_equals_scoring_every_plane():
             assert best is None, trial
             continue
         top = max(p.priority for p in every)
-        expect = min((p for p in every if p.priority == top), key=lambda p: (p.axis, p.offset))
+        plane_of = {(axis, float(model.offsets[axis][k])): k
+                    for axis in range(3) for k in range(len(model.offsets[axis]))}
+        expect = min((p for p in every if p.priority == top),
+                     key=lambda p: model.tie_key(p.axis, plane_of[(p.axis, p.offset)]))
         assert best == expect, trial
 
 

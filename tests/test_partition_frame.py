@@ -289,3 +289,45 @@ def test_office_turned_30_degrees_gets_the_same_cells_and_pvs(sample_chain, axis
     differ = [c for c in spread
               if pvs.conservative(vis, c)[0].tolist() != [index_of[i] for i in cf.cells[c].pvs]]
     assert differ == []
+
+
+@pytest.mark.slow
+def test_office_turned_past_45_degrees_gets_the_same_cells_and_pvs(sample_chain):
+    """Turned 73 degrees about z the office is cut in its own axes, named after
+    the nearest quarter turn: its cells are the chain's, turned by that signed
+    permutation (boxes to 1e-9 of its size), because two planes of equal
+    priority (the mirror-image jambs of a window) are told apart by the
+    polygon that comes first in the .poly, not by their axis and offset,
+    which the turn changes; and the conservative PVS of a spread of cells
+    is the chain's, polygon for polygon."""
+    from formats import sc
+    from walklib.visibility import cells, portals, pvs
+    stem = sample_chain("office", "cell")
+    pf, scf = poly.read(stem + ".poly"), sc.read(stem + ".sc")
+    home, cf = partition.read(stem + ".partition"), cell.read(stem + ".cell")
+    opaque = cells.opaque_mask(pf, scf)
+    R = Rotation.from_euler("z", 73.0, degrees=True).as_matrix()
+    turned = moved(pf, R)
+    limits = subdivide.Limits(**{**home.limits})
+    frame, _ = subdivide.frame_for([p.vertices for p in turned.polygons], limits.tolerance)
+    part, _ = subdivide.partition_model(turned, opaque, subdivide.Weights(**home.weights),
+                                        home.threshold, limits, frame=frame)
+    P = np.round(part.frame @ R)
+    assert np.abs(part.frame @ R - P).max() < 1e-12 and not np.allclose(P, np.eye(3))
+    size = float(np.max(home.bounds[1] - home.bounds[0]))
+
+    def key(box):
+        return tuple(np.round(np.concatenate([box.min(axis=0), box.max(axis=0)]) / size, 9))
+
+    mine = {key(np.asarray(n.box)): k for k, n in enumerate(part.leaves())}
+    theirs = [key(np.asarray(n.box) @ P.T) for n in home.leaves()]
+    assert len(mine) == len(theirs) == len(home.leaves())
+    assert set(theirs) == set(mine)
+    boxes = np.array([n.box for n in part.leaves()])
+    vis = pvs.Visibility.build(portals.Geometry.build(
+        boxes, subdivide.in_frame(turned, part.frame).polygons, opaque))
+    index_of = {int(i): k for k, i in enumerate(p.id for p in pf.polygons)}
+    spread = range(0, len(cf.cells), 53)
+    differ = [c for c in spread if pvs.conservative(vis, mine[theirs[c]])[0].tolist()
+              != [index_of[i] for i in cf.cells[c].pvs]]
+    assert differ == []

@@ -17,8 +17,10 @@ with the three metrics in [0, 1] (schemas/partition.md defines them):
 
 The best plane splits the node when its priority exceeds the threshold; a
 node is a leaf (a cell) when no plane does, or when a depth, cell size or
-polygon count limit is reached. Ties are broken by axis (x < y < z), then
-by the lower offset.
+polygon count limit is reached. Of planes of equal priority the one holding
+the polygon that comes first in the model wins (then the lower axis and
+offset): the same plane in whatever frame the model is turned into, where
+axis and offset would change with the turn.
 
 Polygons are reduced to their bounding boxes, snapped once to the candidate
 planes: a coordinate within the tolerance of a plane is moved onto it, so
@@ -48,8 +50,8 @@ coordinates and its consumers turn points in and out in one place
 so a model tilted about x or y gets a tilted frame whose z is its own up.
 The frame names them after the nearest of x, y, z: a model turned by more
 than 45 degrees is cut as the model turned by the nearest quarter turn,
-whose tied planes (mirror images, the lower offset winning) may split
-otherwise than the unturned model's (`partition --help`).
+and, its ties broken by polygons rather than offsets, as the unturned
+model is (`partition --help`).
 """
 from __future__ import annotations
 
@@ -162,6 +164,19 @@ class Model:
             shape = planeunion.flat_shape(local, int(axis))
             self.shapes[(int(i), int(axis))] = shape
             self.area[i] = max(self.area[i], shape.area)
+        # Each plane's first polygon (its index in the model's order): what breaks a
+        # tie between planes, the same in any frame the model is turned into
+        self.first_on = []
+        for axis in range(3):
+            first = np.full(len(self.offsets[axis]), n, dtype=np.int64)
+            on = np.flatnonzero(self.on_plane[:, axis] >= 0)
+            np.minimum.at(first, self.on_plane[on, axis], on)
+            self.first_on.append(first)
+
+    def tie_key(self, axis: int, plane: int) -> tuple:
+        """Of two planes of equal priority the one with the smaller key wins: the
+        plane holding the polygon that comes first, then the axis and offset."""
+        return (int(self.first_on[axis][plane]), axis, float(self.offsets[axis][plane]))
 
     def _snap_axis(self, lo: np.ndarray, hi: np.ndarray, axis: int) -> np.ndarray:
         """Cluster the flat polygons' coordinates into planes and snap to them.
@@ -329,6 +344,7 @@ def best_plane(model: Model, idx: np.ndarray, box: np.ndarray, weights: Weights,
     # Best upper bound first; equal bounds in tie order (axis, then offset)
     rows.sort(key=lambda r: (-r[0], r[1], r[2]))
     best: Plane | None = None
+    best_key = None
     for upper, axis, offset, plane, balance, split, base, n_cut in rows:
         floor = best.priority if best is not None else threshold
         if upper < floor or (best is None and upper <= threshold):
@@ -338,8 +354,9 @@ def best_plane(model: Model, idx: np.ndarray, box: np.ndarray, weights: Weights,
         if priority <= threshold:
             continue
         if best is None or priority > best.priority or (
-                priority == best.priority and (axis, offset) < (best.axis, best.offset)):
+                priority == best.priority and model.tie_key(axis, plane) < best_key):
             best = Plane(axis, offset, occlusion, balance, split, priority, n_cut)
+            best_key = model.tie_key(axis, plane)
     return best
 
 
