@@ -20,10 +20,10 @@ DESCRIPTION
     the plane divides the cell's polygons, and split how few of them it cuts.
     schemas/partition.md defines the three metrics exactly. The best plane
     splits the cell when its priority exceeds --threshold; of planes that
-    tie (the mirror-image jambs of a window) the one holding the polygon
-    that comes first in the .poly wins, then the lower axis (x, y, z) and
-    offset, so that a turn of the model cannot change which. A cell is not
-    split further when no plane exceeds the threshold, at --max-depth, when
+    tie (priorities within 1e-9: the mirror-image jambs of a window) the
+    one holding the polygon that comes first in the .poly wins, then the
+    lower axis (x, y, z) and offset, so that a turn of the model cannot
+    change which. A cell is not split further when no plane exceeds the threshold, at --max-depth, when
     it holds at most --max-polygons polygons, or when every plane would
     leave a part thinner than --min-cell-size.
 
@@ -78,7 +78,7 @@ DESCRIPTION
     of more than 45 degrees about z (45.1, 73) is therefore cut as the model
     turned by the nearest quarter turn; since ties go by polygon, not by
     axis or offset, its cells are the unturned model's (the office turned
-    73, 120, 200 or 271.5 degrees: none of its 875 cells differs). A
+    73, 90, 120, 200 or 271.5 degrees: none of its 875 cells differs). A
     model tilted about x or y (a drawing whose z is not up, by less than
     45 degrees) gets a tilted frame, its own up as its z: it
     is cut in its own axes (the office tilted 20 degrees about x: the

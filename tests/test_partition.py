@@ -286,7 +286,7 @@ def test_pruned_choice_equals_scoring_every_plane():
         top = max(p.priority for p in every)
         plane_of = {(axis, float(model.offsets[axis][k])): k
                     for axis in range(3) for k in range(len(model.offsets[axis]))}
-        expect = min((p for p in every if p.priority == top),
+        expect = min((p for p in every if p.priority >= top - subdivide.TIE),
                      key=lambda p: model.tie_key(p.axis, plane_of[(p.axis, p.offset)]))
         assert best == expect, trial
 

@@ -299,7 +299,8 @@ def test_office_turned_past_45_degrees_gets_the_same_cells_and_pvs(sample_chain)
     priority (the mirror-image jambs of a window) are told apart by the
     polygon that comes first in the .poly, not by their axis and offset,
     which the turn changes; and the conservative PVS of a spread of cells
-    is the chain's, polygon for polygon."""
+    is the chain's, polygon for polygon. Turned exactly 90 (by a matrix that
+    is not exact) or 200 degrees: the chain's cells too."""
     from formats import sc
     from walklib.visibility import cells, portals, pvs
     stem = sample_chain("office", "cell")
@@ -331,3 +332,16 @@ def test_office_turned_past_45_degrees_gets_the_same_cells_and_pvs(sample_chain)
     differ = [c for c in spread if pvs.conservative(vis, mine[theirs[c]])[0].tolist()
               != [index_of[i] for i in cf.cells[c].pvs]]
     assert differ == []
+    # A quarter turn whose matrix is not exact (cos 90 degrees is 6e-17 in floating
+    # point) and a half turn: priorities within subdivide.TIE are a tie, so
+    # rounding does not decide between mirror-image planes either
+    for degrees in (90.0, 200.0):
+        R = Rotation.from_euler("z", degrees, degrees=True).as_matrix()
+        turned = moved(pf, R)
+        frame, _ = subdivide.frame_for([p.vertices for p in turned.polygons], limits.tolerance)
+        part, _ = subdivide.partition_model(turned, opaque, subdivide.Weights(**home.weights),
+                                            home.threshold, limits, frame=frame)
+        F = part.frame if part.frame is not None else np.eye(3)
+        P = np.round(F @ R)
+        got = {key(np.asarray(n.box)) for n in part.leaves()}
+        assert got == {key(np.asarray(n.box) @ P.T) for n in home.leaves()}, degrees

@@ -17,10 +17,11 @@ with the three metrics in [0, 1] (schemas/partition.md defines them):
 
 The best plane splits the node when its priority exceeds the threshold; a
 node is a leaf (a cell) when no plane does, or when a depth, cell size or
-polygon count limit is reached. Of planes of equal priority the one holding
-the polygon that comes first in the model wins (then the lower axis and
-offset): the same plane in whatever frame the model is turned into, where
-axis and offset would change with the turn.
+polygon count limit is reached. Of planes of equal priority (within TIE,
+1e-9, which rounding of a turned model's coordinates stays far below) the
+one holding the polygon that comes first in the model wins (then the lower
+axis and offset): the same plane in whatever frame the model is turned
+into, where axis and offset would change with the turn.
 
 Polygons are reduced to their bounding boxes, snapped once to the candidate
 planes: a coordinate within the tolerance of a plane is moved onto it, so
@@ -67,6 +68,9 @@ from walklib.geom.polygon import newell_normals
 
 # The defaults of the partition stage (its man page gives the measurements)
 THRESHOLD = 0.55
+# Priorities this close are a tie (rounding of a turned model's coordinates
+# moves them by about 1e-16): the tie key decides
+TIE = 1e-9
 MIN_CELL_SIZE_M = 0.1   # metres; Limits.min_cell_size is in model units
 
 
@@ -343,21 +347,23 @@ def best_plane(model: Model, idx: np.ndarray, box: np.ndarray, weights: Weights,
                          float(balance[k]), float(split[k]), float(base[k]), int(n_cut[k])))
     # Best upper bound first; equal bounds in tie order (axis, then offset)
     rows.sort(key=lambda r: (-r[0], r[1], r[2]))
-    best: Plane | None = None
-    best_key = None
+    top = None
+    found = []
     for upper, axis, offset, plane, balance, split, base, n_cut in rows:
-        floor = best.priority if best is not None else threshold
-        if upper < floor or (best is None and upper <= threshold):
+        floor = top - TIE if top is not None else threshold
+        if upper < floor or (top is None and upper <= threshold):
             break
         occlusion = _occlusion(model, idx, box, axis, plane)
         priority = weights.occlusion * occlusion + base
         if priority <= threshold:
             continue
-        if best is None or priority > best.priority or (
-                priority == best.priority and model.tie_key(axis, plane) < best_key):
-            best = Plane(axis, offset, occlusion, balance, split, priority, n_cut)
-            best_key = model.tie_key(axis, plane)
-    return best
+        top = priority if top is None else max(top, priority)
+        found.append((priority, model.tie_key(axis, plane),
+                      Plane(axis, offset, occlusion, balance, split, priority, n_cut)))
+    if not found:
+        return None
+    # Of the planes within TIE of the best, the one the tie key puts first
+    return min((f for f in found if f[0] >= top - TIE), key=lambda f: f[1])[2]
 
 
 @dataclass
