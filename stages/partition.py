@@ -23,9 +23,10 @@ DESCRIPTION
     tie (priorities within 1e-9: the mirror-image jambs of a window) the
     one holding the polygon that comes first in the .poly wins, then the
     lower axis (x, y, z) and offset, so that a turn of the model cannot
-    change which. A cell is not split further when no plane exceeds the threshold, at --max-depth, when
-    it holds at most --max-polygons polygons, or when every plane would
-    leave a part thinner than --min-cell-size.
+    change which. A cell is not split further when no plane exceeds the
+    threshold, at --max-depth, when it holds at most --max-polygons
+    polygons, or when every plane would leave a part thinner than
+    --min-cell-size.
 
     Without --sc every polygon is opaque; with it, polygons whose surface is
     not opaque (glass) count for balance and split but never occlude.
