@@ -420,6 +420,12 @@ shadows-reference: $(STAMP) $(foreach e,poly sc circuit points,$(WARD_SCENES:%=%
 bench-shadows: $(STAMP) $(foreach e,poly sc circuit points reference.jsonl,$(WARD_SCENES:%=%.$(e)))
 	$(BIN)/python tests/benchmarks/bench_shadows.py --out build/bench $(WARD_SCENES)
 
+## bench-circuits: the office's circuits in one radiosity pass against Radiance one circuit at a time (BENCH_CIRCUITS Radiance runs; 0: all, about 45 minutes)
+.PHONY: bench-circuits
+BENCH_CIRCUITS ?= 0
+bench-circuits: $(STAMP) $(foreach e,poly sc circuit cell,samples/office/office.repaired.$(e))
+	$(BIN)/python tests/benchmarks/bench_circuits.py --model samples/office/office.repaired --out build/bench --circuits $(BENCH_CIRCUITS)
+
 ## bench-ward: ours at each --accuracy preset, Radiance and Mitsuba on Greg Ward's test room: error against time at the same points
 .PHONY: bench-ward
 bench-ward: $(STAMP) $(WARD).poly $(WARD).sc $(WARD).circuit $(WARD).points samples/wardroom/reference.jsonl

@@ -135,9 +135,10 @@ def _locate(p2: np.ndarray, q: np.ndarray) -> tuple[float, float] | None:
 
 
 def values_at(pfile: patch.PatchFile, pf: poly.PolyFile, scf: sc.ScFile, sites: list,
-              circuit: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+              circuit: int | None = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Our radiosity at free points: (display (m, 3), patch (m, 3)) lm/m^2, and the
-    reflectance (m, 3) of the side under each point.
+    reflectance (m, 3) of the side under each point; circuit None gives every
+    circuit's, (m, k, 3).
 
     Each point is found on the polygon whose plane holds it (within 1e-6 of
     the model's size) and faces its normal, in the patch that holds it:
@@ -148,7 +149,9 @@ def values_at(pfile: patch.PatchFile, pf: poly.PolyFile, scf: sc.ScFile, sites: 
     by_id = {p.id: p for p in pf.polygons}
     surfaces = scf.by_name()
     size = float(np.linalg.norm(np.ptp(pf.all_vertices(), axis=0))) or 1.0
-    display, own = np.full((len(sites), 3), np.nan), np.full((len(sites), 3), np.nan)
+    shape = (len(sites), len(pfile.circuits), 3) if circuit is None else (len(sites), 3)
+    pick = slice(None) if circuit is None else circuit
+    display, own = np.full(shape, np.nan), np.full(shape, np.nan)
     rho = np.zeros((len(sites), 3))
     for i, s in enumerate(sites):
         for rec in pfile.polygons:
@@ -174,15 +177,15 @@ def values_at(pfile: patch.PatchFile, pf: poly.PolyFile, scf: sc.ScFile, sites: 
                     continue
                 u, v = uv
                 w = np.array([(1 - u) * (1 - v), u * (1 - v), u * v, (1 - u) * v])
-                colours = rec.vertex_colors[side][corners][:, circuit]
-                display[i] = w @ colours
-                own[i] = rec.radiosity[side][k, circuit]
+                colours = rec.vertex_colors[side][corners][:, pick]
+                display[i] = np.tensordot(w, colours, 1)
+                own[i] = rec.radiosity[side][k, pick]
                 surface = surfaces[polygon.surface]
                 rho[i] = surface.reflectance if side == "front" else surface.back_reflectance
                 break
-            if np.isfinite(display[i, 0]):
+            if np.isfinite(display[i].flat[0]):
                 break
-        if not np.isfinite(display[i, 0]):
+        if not np.isfinite(display[i].flat[0]):
             raise cli.StageError(f"point {i} at {s.position.tolist()}: on no patch")
     return display, own, rho
 
