@@ -173,9 +173,9 @@ def test_tour_of_a_tilted_building_stands_on_its_floors():
     """A building tilted about x or y (its floors no longer level) is toured in
     its own frame: every key's eye is at the unturned tour's height above its
     floors, and every key's up is the building's own z axis (so render's
-    view stands upright on its floors); tilted by 12 and 7.5 degrees about x
-    and y (and turned 33 about z) the tour is the unturned one turned. A
-    building turned about z only keeps keys without up (the world's z)."""
+    view stands upright on its floors); tilted or turned by any of the
+    angles, the tour is the unturned one turned, key for key. A building
+    turned about z only keeps keys without up (the world's z)."""
     from formats import path
     from walklib.visibility import tour
     pf = ROOMS.polyfile()
@@ -185,7 +185,7 @@ def test_tour_of_a_tilted_building_stands_on_its_floors():
     keys_a = [e for e in want.events if isinstance(e, path.Key)]
     heights = {round(float(k.eye[2]), 9) for k in keys_a}
     assert all(k.up is None for k in keys_a) and len(heights) == 1
-    for name, R, offset in (TURNS[2], TURNS[3], TURNS[4], TURNS[1]):
+    for name, R, offset in TURNS:
         turned_pf = moved(pf, R, offset)
         part = partitioned(turned_pf)
         got = tour.plan(part, find(part, turned_pf), turned_pf, opaque)
@@ -202,11 +202,13 @@ def test_tour_of_a_tilted_building_stands_on_its_floors():
                 assert np.abs(b.up - R[:, 2]).max() < 1e-12
             else:
                 assert b.up is None
-        if name == "any":
-            assert len(keys_a) == len(keys_b)
-            for a, b in zip(keys_a, keys_b):
-                assert np.abs(a.eye @ R.T + offset - b.eye).max() < rounding
-                assert np.abs(a.target() @ R.T + offset - b.target()).max() < rounding
+        # Every turn: the unturned tour turned (ties of door widths, corners of
+        # whole 15-degree steps and samples equally near a room's centre are
+        # decided by tolerances, not by the rounding of the turned coordinates)
+        assert len(keys_a) == len(keys_b)
+        for a, b in zip(keys_a, keys_b):
+            assert np.abs(a.eye @ R.T + offset - b.eye).max() < rounding
+            assert np.abs(a.target() @ R.T + offset - b.target()).max() < rounding
         # The path reads back with its up vectors, and render's pose has them
         walk = path.read(path.dumps(path.Path(pf.units, "tour", 30.0, got.events, PROV)))
         up = walk.pose_at(0.0)[2]

@@ -74,7 +74,12 @@ it turns on the spot.
 
 All lengths of a `Walker` are metres and speeds metres a second, converted
 with the model's meters_per_unit; the tour is in model units. The same
-inputs give the same tour.
+inputs give the same tour, and the model turned or tilted gives the same
+tour turned: the choices that could go either way by rounding alone are
+made to a tolerance (an opening as wide as the least door width to
+TOLERANCE_M, a turn of a whole number of CORNER_STEPs to ANGLE_TIE, and of
+samples equally near a room's centre, or equally far from the start, the
+first).
 """
 from __future__ import annotations
 
@@ -105,6 +110,7 @@ NEIGHBOURS = 2.5                     # samples this many grid steps apart may be
 TOLERANCE_M = 1e-3                   # offsets off surfaces, points taken as one
 TILT = 1e-9                          # a frame whose z leaves the world's by more is tilted
 HOLD = 1e-3                          # seconds between a key and its copy (_Keys.hold)
+ANGLE_TIE = 1e-9                     # turns within this share of a CORNER_STEP of a whole number tie
 JITTER = ((1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0))  # floor rays retried so
 
 
@@ -391,15 +397,20 @@ def _polygons(geometry) -> list[shapely.Polygon]:
             if isinstance(g, shapely.Polygon) and not g.is_empty]
 
 
-def _size(w: Walker, o: Opening) -> str:
-    """What an opening is by its size: "open", "door" or "closed" (module doc)."""
+def _size(w: Walker, o: Opening, tol: float) -> str:
+    """What an opening is by its size: "open", "door" or "closed" (module doc).
+
+    Sizes within tol of a bound count as that bound: a door drawn exactly
+    as wide as the least (0.6 m) is a door in any frame, not as rounding
+    of its turned coordinates decides."""
     u0, v0, u1, v1 = o.shape.bounds
     width, height = u1 - u0, v1 - v0
     if o.axis == 2:
-        return "open" if min(width, height) >= w.door_width[0] else "closed"
-    if width < w.door_width[0] or height < w.door_height[0]:
+        return "open" if min(width, height) >= w.door_width[0] - tol else "closed"
+    if width < w.door_width[0] - tol or height < w.door_height[0] - tol:
         return "closed"
-    return "open" if width > w.door_width[1] or height > w.door_height[1] else "door"
+    return "open" if width > w.door_width[1] + tol or height > w.door_height[1] + tol \
+        else "door"
 
 
 def rooms_and_doors(b: Building, cf: cell.CellFile) -> tuple[np.ndarray, list[Opening], int]:
@@ -419,7 +430,7 @@ def rooms_and_doors(b: Building, cf: cell.CellFile) -> tuple[np.ndarray, list[Op
     for p in pieces:
         face = max(rectangle(b.boxes[p.below], p.axis).area,
                    rectangle(b.boxes[p.above], p.axis).area)
-        if p.shape.area >= OPEN_FRACTION * face or _size(w, p) == "open":
+        if p.shape.area >= OPEN_FRACTION * face or _size(w, p, b.tol) == "open":
             sets.join(p.below, p.above)
         else:
             rest.append(p)
@@ -433,13 +444,13 @@ def rooms_and_doors(b: Building, cf: cell.CellFile) -> tuple[np.ndarray, list[Op
                     for (axis, offset, below, above), shapes in sorted(planes.items(),
                                                                         key=lambda kv: kv[0])
                     for g in _polygons(shapely.union_all(shapes))]
-        wide = [o for o in openings if _size(w, o) == "open"]
+        wide = [o for o in openings if _size(w, o, b.tol) == "open"]
         if not wide:
             break
         for o in wide:
             sets.join(o.below, o.above)
     group = np.array([sets.find(i) for i in range(len(b.boxes))], dtype=np.int64)
-    doors = [o for o in openings if _size(w, o) == "door"]
+    doors = [o for o in openings if _size(w, o, b.tol) == "door"]
     return group, doors, len(openings) - len(doors)
 
 
@@ -492,7 +503,7 @@ def doorways(b: Building, openings: list[Opening]) -> tuple[list[Doorway], int]:
             blocked += 1
             continue
         widest = max(parts, key=lambda g: (g.length, -g.bounds[0]))
-        if widest.length < w.door_width[0]:
+        if widest.length < w.door_width[0] - b.tol:
             blocked += 1
             continue
         middle = _on_plane(o, 0.5 * (widest.bounds[0] + widest.bounds[2]), eye)
@@ -691,6 +702,14 @@ def _turn_angle(a: np.ndarray, b: np.ndarray) -> float:
     return sum(_angle(_turn(a, b, k / 8), _turn(a, b, (k + 1) / 8)) for k in range(8))
 
 
+def _first_least(values: np.ndarray, tol: float) -> int:
+    """The first index whose value is within tol of the least: of samples
+    equally near (two either side of a room's centre), the first, in any frame
+    the model is turned into, not the one rounding of its coordinates favours."""
+    values = np.asarray(values, dtype=np.float64)
+    return int(np.flatnonzero(values <= values.min() + tol)[0])
+
+
 def _rounded(b: Building, points: list[np.ndarray]) -> list[np.ndarray]:
     """The way with its corners rounded.
 
@@ -711,10 +730,13 @@ def _rounded(b: Building, points: list[np.ndarray]) -> list[np.ndarray]:
         turn = _angle(c - a, d - c)
         r = min(CORNER_M / b.mpu, 0.5 * legs[0], 0.5 * legs[1])
         curve = [c]
-        for _ in range(4 if turn >= CORNER_STEP else 0):
+        # A turn of a whole number of CORNER_STEPs (45 or 90 degrees on a grid)
+        # takes that many keys in any frame, not one more where rounding says
+        steps = turn / CORNER_STEP - ANGLE_TIE
+        for _ in range(4 if steps >= 1.0 else 0):
             p0, p2 = c + r / legs[0] * (a - c), c + r / legs[1] * (d - c)
             if b.walkable(p0, p2)[0]:
-                s = np.arange(int(math.ceil(turn / CORNER_STEP)) + 1)[:, None]
+                s = np.arange(int(math.ceil(steps)) + 1)[:, None]
                 s = s / s[-1]
                 curve = list((1 - s) ** 2 * p0 + 2 * s * (1 - s) * c + s ** 2 * p2)
                 break
@@ -849,7 +871,7 @@ def _start(graph: Graph, stands: Stands, stand_room: np.ndarray, area: list[floa
             raise TourError(f"--start {start}: no such room (rooms 0..{len(area) - 1})")
         return int(start), widest({int(c) for c in comp[in_room[stand_room[in_room] == start]]})
     gap = np.linalg.norm(stands.eye[in_room] - np.asarray(start, dtype=np.float64), axis=1)
-    nearest = in_room[int(np.argmin(gap))]
+    nearest = in_room[_first_least(gap, 1e-9 * float(gap.max()))]
     return int(stand_room[nearest]), int(comp[nearest])
 
 
@@ -919,7 +941,8 @@ def _plan(part: partition.Partition, cf: cell.CellFile, pf: poly.PolyFile, opaqu
         there = np.flatnonzero((stand_room == room.id) & (comp == home))
         if len(there):
             eyes = stands.eye[there]
-            node = int(there[np.argmin(np.linalg.norm(eyes - eyes.mean(axis=0), axis=1))])
+            node = int(there[_first_least(np.linalg.norm(eyes - eyes.mean(axis=0), axis=1),
+                                          b.tol)])
             stop_node[room.id] = node
             room.stop = graph.pos[node].copy()
     skipped = [r.id for r in rooms if r.id not in stop_node]
@@ -929,7 +952,7 @@ def _plan(part: partition.Partition, cf: cell.CellFile, pf: poly.PolyFile, opaqu
     eye = graph.pos[here]
     seen = there[b.clear(np.tile(eye, (len(there), 1)), stands.eye[there] - eye)
                  | (there == here)]
-    far = seen[np.argmax(np.hypot(*(stands.eye[seen, :2] - eye[:2]).T))]
+    far = seen[_first_least(-np.hypot(*(stands.eye[seen, :2] - eye[:2]).T), b.tol)]
     keys = _Keys(b.walker, KEY_SPACING_M / b.mpu, b.tol)
     keys.add(eye.copy(), _level(stands.eye[far] - eye))
     keys.stand()
