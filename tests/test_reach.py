@@ -51,7 +51,7 @@ def test_every_emitter_a_point_sees_is_among_its_candidates(threeroom_lit):
     own = em["patch"][np.maximum(which.ravel(), 0)]
     seen = ((which.ravel() >= 0) & ((hit == own) | (t >= dist.ravel() * (1 - 1e-6)
                                                     - 4 * m["eps"]))).reshape(g, 64)
-    group, ptr, idx = m["reach"].candidates(m["owner"][em["patch"]], m["origin"])
+    group, ptr, idx = m["reach"].emitters(m["owner"][em["patch"]]).candidates(m["origin"])
     allowed = [set(idx[ptr[q]:ptr[q + 1]].tolist()) for q in range(len(ptr) - 1)]
     missing = [(i, int(j)) for i, j in zip(*np.nonzero(seen))
                if int(which[i, j]) not in allowed[group[i]]]

@@ -156,8 +156,8 @@ def _emitters(patches: shoot.Patches, emission: np.ndarray, reach=None, owner=No
 
     reach, owner : a reach.Reach and the polygon index of each patch, to weigh
     at each point only the sides its cell can see (None: all of them).
-    Returns a dict: patch (e,) int, polygon (e,) int (with reach), reach,
-    corners (e, 4, 3), split (e,),
+    Returns a dict: patch (e,) int, culling (reach's, for these sides, or
+    None), corners (e, 4, 3), split (e,),
     normal (e, 3) of the emitting side, exitance (e, k, 3) lm/m^2,
     importance (e,) each side's luminous exitance over its circuit's flux.
     """
@@ -174,8 +174,8 @@ def _emitters(patches: shoot.Patches, emission: np.ndarray, reach=None, owner=No
     a1 = np.linalg.norm(np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]), axis=1)
     a2 = np.linalg.norm(np.cross(c[:, 2] - c[:, 0], c[:, 3] - c[:, 0]), axis=1)
     sign = np.where(rows >= n, -1.0, 1.0)[:, None]
-    return {"patch": p, "reach": reach,
-            "polygon": None if reach is None else np.asarray(owner, np.int64)[p],
+    return {"patch": p,
+            "culling": None if reach is None else reach.emitters(np.asarray(owner)[p]),
             "corners": np.ascontiguousarray(c),
             "split": a1 / np.maximum(a1 + a2, 1e-300),
             "normal": np.ascontiguousarray(sign * patches.normal[p]),
@@ -216,11 +216,11 @@ def _direct_once(caster: shoot.Caster, em: dict, origin: np.ndarray, normal: np.
     blocked and some not) from `count` shadow rays a point."""
     g = len(origin)
     u = rng.random((g, count, 3))
-    reach = em.get("reach")
-    if reach is None:
+    culling = em["culling"]
+    if culling is None:
         group, ptr, idx = everything(g, len(em["patch"]))
     else:
-        group, ptr, idx = reach.candidates(em["polygon"], origin)
+        group, ptr, idx = culling.candidates(origin)
     which, target, weight = _nee_kernel(origin, normal, em["corners"], em["split"],
                                         em["normal"], em["importance"], u, group, ptr, idx)
     # Shadow rays for the samples that found a side above the horizon only

@@ -67,24 +67,33 @@ class Reach:
             p = p @ np.asarray(self.frame).T
         return self._grid.locate(p)
 
-    def candidates(self, emitter_polygon: np.ndarray, origins: np.ndarray):
+    def emitters(self, emitter_polygon: np.ndarray) -> "Culling":
+        """The culling of a set of emitting sides: (e,) int, each one's polygon index."""
+        return Culling(self, np.asarray(emitter_polygon, np.int64))
+
+
+class Culling:
+    """A Reach bound to a set of emitting sides, indexed by polygon once."""
+
+    def __init__(self, reach: Reach, emitter_polygon: np.ndarray):
+        self.reach = reach
+        self.e = len(emitter_polygon)
+        # Emitting sides by polygon, as a CSR over the polygons
+        self.order = np.argsort(emitter_polygon, kind="stable").astype(np.int64)
+        self.by_poly = np.concatenate([[0], np.cumsum(np.bincount(
+            emitter_polygon, minlength=reach.n_polygons))]).astype(np.int64)
+
+    def candidates(self, origins: np.ndarray):
         """The emitters each point may see, for gather._nee_kernel.
 
-        emitter_polygon : (e,) int, the polygon index of each emitting side
-        origins         : (g, 3) world points (already lifted off their surface)
+        origins : (g, 3) world points (already lifted off their surface)
         Returns group (g,) int and the CSR ptr (groups + 1,), idx: group q's
-        emitters are idx[ptr[q]:ptr[q + 1]], ascending; the last group, every
-        emitter, is that of the points in no cell.
+        emitters are idx[ptr[q]:ptr[q + 1]], ascending; points in no cell, if
+        any, make the first group, which holds every emitter.
         """
-        e = len(emitter_polygon)
-        where = self.locate(origins)
-        used, group = np.unique(where, return_inverse=True)
-        # Emitting sides by polygon, as a CSR over the polygons
-        order = np.argsort(emitter_polygon, kind="stable")
-        by_poly = np.concatenate([[0], np.cumsum(np.bincount(emitter_polygon,
-                                                             minlength=self.n_polygons))])
-        ptr, idx = _cell_emitters(used, self.pvs_ptr, self.pvs_idx, by_poly.astype(np.int64),
-                                  order.astype(np.int64), e)
+        r = self.reach
+        used, group = np.unique(r.locate(origins), return_inverse=True)
+        ptr, idx = _cell_emitters(used, r.pvs_ptr, r.pvs_idx, self.by_poly, self.order, self.e)
         return group.astype(np.int64), ptr, idx
 
 
