@@ -134,3 +134,30 @@ def test_many_rays_cast_on_threads_give_the_same_answers():
         assert a.tobytes() == b.tobytes()
     with pytest.raises(ValueError):
         rays.set_threads(0)
+
+
+def test_a_forked_child_casts_on_threads_of_its_own(tmp_path):
+    """A process that has cast on threads and then forks (a stage's --jobs pool):
+    the child casts on a pool of its own, not its parent's, whose threads it has not."""
+    import os
+    import subprocess
+    import sys
+    script = tmp_path / "fork.py"
+    script.write_text(
+        "import multiprocessing as mp\n"
+        "import numpy as np\n"
+        "from walklib.geom import rays\n"
+        "rng = np.random.default_rng(0)\n"
+        "scene = rays.RayScene(rng.random((200, 3, 3)), np.arange(200))\n"
+        "o, d = rng.random((3 * rays.CHUNK, 3)), rng.normal(size=(3 * rays.CHUNK, 3))\n"
+        "rays.set_threads(2)\n"
+        "here = scene.closest(o, d)[0]\n"
+        "def child(_):\n"
+        "    return scene.closest(o, d)[0].tobytes() == here.tobytes()\n"
+        "with mp.get_context('fork').Pool(2) as pool:\n"
+        "    print(all(pool.map(child, [0, 1])))\n")
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          timeout=120, cwd=root, env={**os.environ, "PYTHONPATH": root})
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "True"

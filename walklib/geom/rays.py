@@ -60,6 +60,15 @@ def set_threads(n: int) -> None:
     _THREADS["n"] = int(n)
 
 
+def _forget_pool() -> None:
+    """A forked child has none of its parent's threads: it starts a pool of its own."""
+    _THREADS["pool"] = None
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_pool)
+
+
 def _pool() -> ThreadPoolExecutor:
     if _THREADS["pool"] is None:
         _THREADS["pool"] = ThreadPoolExecutor(_THREADS["n"], thread_name_prefix="rays")
